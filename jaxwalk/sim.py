@@ -399,7 +399,8 @@ def _model(variant: str):
     return _MODELS[variant]
 
 
-def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False):
+def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
+             chunk: Optional[int] = None):
     """Tuning evaluator (``tuning.evaluators.sim_evaluator``): every candidate on the same rollouts.
 
     ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: a
@@ -407,6 +408,12 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     same key gives every candidate the same R worlds: common random numbers). Returns an
     :class:`Outcome` of (P, R) arrays. ``differentiable=True``: ``params_batch`` is one Params
     (no candidate axis) and the result a scalar short-horizon loss (see :func:`short_horizon_loss`).
+
+    ``chunk``: rollouts per device call. The P*R rollouts run in calls of exactly ``chunk``
+    (the last one padded with copies of the last rollout, dropped afterwards), so every call has
+    one shape and reuses one compiled program: the tuning runner sets it to its generation's
+    batch, and the held-out comparison (more candidates and rollouts) then costs no second
+    compilation (~100 s on a GPU). ``None``: one call of P*R.
     """
     import jax
     import jax.numpy as jnp
@@ -424,8 +431,22 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     flat_p = jax.tree.map(lambda x: jnp.repeat(jnp.asarray(x, jnp.float32), R, axis=0), params_batch)
     flat_s = jax.tree.map(lambda x: jnp.tile(jnp.asarray(x), (P,) + (1,) * (jnp.ndim(x) - 1)), scen)
     keys = jnp.tile(jax.random.split(jax.random.PRNGKey(0), R), (P, 1))
-    out, _ = batched_rollout(cfg, mx)(*shard((flat_p, flat_s, keys), P * R))
-    return jax.tree.map(lambda x: np.asarray(x).reshape((P, R) + np.shape(x)[1:]), jax.device_get(out))
+    N = P * R
+    c = N if chunk is None else int(chunk)
+    if c < 1:
+        raise ValueError(f"chunk={chunk}: must be >= 1 rollouts per device call")
+    n_calls = -(-N // c)
+    pad = n_calls * c - N
+    args = (flat_p, flat_s, keys)
+    if pad:
+        args = jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], pad, axis=0)]), args)
+    fn = batched_rollout(cfg, mx)
+    outs = []
+    for i in range(n_calls):
+        part = jax.tree.map(lambda x: x[i * c:(i + 1) * c], args)
+        outs.append(jax.device_get(fn(*shard(part, c))[0]))
+    out = jax.tree.map(lambda *xs: np.concatenate(xs)[:N], *outs)
+    return jax.tree.map(lambda x: np.asarray(x).reshape((P, R) + np.shape(x)[1:]), out)
 
 
 def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0):

@@ -153,3 +153,42 @@ def test_contact_pair_budget_covers_every_scenario():
                     inside = (np.abs(x + dx - pos[:, 0]) <= size[:, 0] + 0.01) & \
                              (np.abs(y - pos[:, 1]) <= size[:, 1]) & (pos[:, 2] > -5)
                     assert inside.sum() <= per_sphere, (name, x, y, int(inside.sum()))
+
+
+def test_evaluate_in_fixed_chunks_equals_one_call(monkeypatch):
+    """``evaluate(chunk=c)``: every device call has exactly c rollouts (one compiled shape; the
+    last call padded), and the (P, R) result is the one-call result, candidate by candidate."""
+    from jaxwalk import params as JP
+    from tuning.scenarios import ScenarioEntry, ScenarioSet
+
+    shapes = []
+
+    def fake_batched_rollout(cfg, mx):
+        def fn(p, s, key):
+            shapes.append(int(s.z0.shape[0]))
+            # a value that identifies (candidate, rollout): mass of the candidate, world of the rollout
+            ident = p.common.mass * 1000.0 + s.world.model.link_mass_scale[:, 0]
+            return {"ident": ident, "z0": s.z0}, None
+        return fn
+
+    monkeypatch.setattr(sim, "batched_rollout", fake_batched_rollout)
+    scen = ScenarioSet((ScenarioEntry("short_walk", rollouts=3, model_errors="thesis"),
+                        ScenarioEntry("stand", rollouts=2, model_errors="thesis")))
+    base = JP.as_arrays(JP.default_params("robotis"))
+    P = 3
+    pb = jax.tree.map(lambda a: np.stack([np.asarray(a, np.float32)] * P), base)
+    pb = pb._replace(common=pb.common._replace(mass=np.array([40.0, 45.0, 50.0], np.float32)))
+    key = jax.random.PRNGKey(5)
+    one = sim.evaluate(pb, scen, key, controller="robotis")
+    assert shapes == [P * 5]
+    shapes.clear()
+    parts = sim.evaluate(pb, scen, key, controller="robotis", chunk=4)  # 15 rollouts -> 4 calls of 4
+    assert shapes == [4, 4, 4, 4]
+    for k in one:
+        assert parts[k].shape == (P, 5)
+        np.testing.assert_array_equal(parts[k], one[k])
+    # each candidate's row carries its own parameters, the same worlds in every row (common random numbers)
+    np.testing.assert_array_equal(np.floor(one["ident"] / 1000.0), np.array([[40.0], [45.0], [50.0]]) * np.ones((1, 5)))
+    np.testing.assert_array_equal(one["z0"][0], one["z0"][2])
+    with pytest.raises(ValueError, match="chunk=0"):
+        sim.evaluate(pb, scen, key, controller="robotis", chunk=0)

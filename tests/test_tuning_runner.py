@@ -312,15 +312,18 @@ def test_sim_evaluator_binds_the_job_to_jaxwalk_sim_evaluate(monkeypatch, job, e
 
     calls = {}
 
-    def evaluate(params, scenarios, key, *, controller, robot, differentiable=False):
-        calls.update(controller=controller, robot=robot, differentiable=differentiable, P=params.common.mass.shape)
+    def evaluate(params, scenarios, key, *, controller, robot, differentiable=False, chunk=None):
+        calls.update(controller=controller, robot=robot, differentiable=differentiable, P=params.common.mass.shape,
+                     chunk=chunk)
         return evaluator(params, scenarios, key)
 
     monkeypatch.setitem(sys.modules, "jaxwalk.sim", types.SimpleNamespace(evaluate=evaluate))
     ev = EV.sim_evaluator(job)
     space = SearchSpace.from_job(job)
     out = ev(space.params_batch(np.full((4, 2), 0.5)), job.scenarios, RUN.generation_key(0, 0))
-    assert calls == {"controller": "robotis", "robot": "johnny5", "differentiable": False, "P": (4,)}
+    # held-out batches run in calls of one generation's size (population x rollouts): one compiled program
+    assert calls == {"controller": "robotis", "robot": "johnny5", "differentiable": False, "P": (4,),
+                     "chunk": job.optimizer.population * job.scenarios.n_rollouts}
     assert np.shape(out.success) == (4, job.scenarios.n_rollouts)
     monkeypatch.setitem(sys.modules, "jaxwalk.sim", types.SimpleNamespace())
     with pytest.raises(NotImplementedError, match=r"jaxwalk\.sim has no evaluate\(\)"):

@@ -31,7 +31,8 @@ from jaxwalk import metrics as M
 from tuning.job import Job
 from tuning.space import SearchSpace
 
-SIM_CONTRACT = ("jaxwalk.sim.evaluate(params_batch, scenarios, key, *, controller, robot, differentiable=False) "
+SIM_CONTRACT = ("jaxwalk.sim.evaluate(params_batch, scenarios, key, *, controller, robot, differentiable=False, "
+                "chunk=None) "
                 "-> jaxwalk.metrics.Outcome of (P, R) arrays (or a scalar loss when differentiable=True); "
                 "see tuning/evaluators.py")
 
@@ -53,8 +54,14 @@ def sim_evaluator(job: Job) -> Callable:
         raise NotImplementedError(f"jaxwalk.sim has no evaluate(): the tuning runner needs {SIM_CONTRACT}. "
                                   "Use --evaluator analytic to exercise the tuning pipeline meanwhile.")
 
+    # one generation's batch; the held-out comparison runs in calls of that size and reuses its program
+    per_gen = 1 if job.optimizer.kind == "gradient" else job.optimizer.population
+    chunk = per_gen * job.scenarios.n_rollouts
+
     def evaluate(params, scenarios, key, differentiable: bool = False):
-        return fn(params, scenarios, key, controller=job.controller, robot=job.robot, differentiable=differentiable)
+        if differentiable:
+            return fn(params, scenarios, key, controller=job.controller, robot=job.robot, differentiable=True)
+        return fn(params, scenarios, key, controller=job.controller, robot=job.robot, chunk=chunk)
 
     return evaluate
 
