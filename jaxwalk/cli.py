@@ -132,6 +132,21 @@ def _cmd_tune(args) -> int:
     return main_tune(args)
 
 
+def _cmd_replay(args) -> int:
+    from tuning.runner import ResumeError, render_replay
+
+    try:
+        res = render_replay(args.run_dir)
+    except ResumeError as e:
+        print(f"jaxwalk replay: {e}", file=sys.stderr)
+        return 2
+    print(f"replay: {res['path']}")
+    for lab, m in res["mismatch"].items():
+        print(f"note: the {lab} rollout re-simulated here {'succeeds' if m['replay'] else 'fails'}, "
+              f"in the run it {'succeeded' if m['run'] else 'failed'} (another backend rounds differently)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="jaxwalk", description="THORMANG3 ZMP walking in JAX + MuJoCo MJX.")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
@@ -173,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sim: closed-loop MJX (jaxwalk.sim.evaluate); analytic: cheap stand-in to debug a job")
     p.add_argument("--progress", default="auto", choices=("auto", "rich", "plain", "none"))
     p.set_defaults(func=_cmd_tune)
+    p = sub.add_parser("replay", help="render a tuning run's deferred replay (made where rerun-sdk was missing)")
+    p.add_argument("run_dir", metavar="DIR", help="the tuning run's --out directory")
+    p.set_defaults(func=_cmd_replay)
     return ap
 
 

@@ -583,12 +583,14 @@ def summary(outcome: Outcome, info: dict, scenario: str, batch: int) -> dict:
     }
 
 
-def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controller: str, robot: str = "johnny5"):
+def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controller: str, robot: str = "johnny5",
+                    return_outcome: bool = False):
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that
     ``evaluate(..., scenarios, key)`` simulated for one candidate; ``params``: that candidate's
-    Params. Writes ``out_dir/replay.rrd`` (:func:`jaxwalk.replay.write_rrd`) and returns its path.
+    Params. Writes ``out_dir/replay.rrd`` (:func:`jaxwalk.replay.write_rrd`) and returns its path
+    (with ``return_outcome``: ``(path, Outcome of the re-run rollouts)``).
     """
     import jax
     import jax.numpy as jnp
@@ -619,4 +621,4 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     path = out_dir / "replay.rrd"
     replay.write_rrd(path, log, info, indices=list(range(len(idx))),
                      labels=[f"{k} (#{i})" for k, i in zip(labels, idx)], outcome=out, scenarios=info["scenarios"])
-    return path
+    return (path, out) if return_outcome else path

@@ -328,3 +328,44 @@ def test_sim_evaluator_binds_the_job_to_jaxwalk_sim_evaluate(monkeypatch, job, e
     monkeypatch.setitem(sys.modules, "jaxwalk.sim", types.SimpleNamespace())
     with pytest.raises(NotImplementedError, match=r"jaxwalk\.sim has no evaluate\(\)"):
         EV.sim_evaluator(job)
+
+
+def test_replay_is_deferred_without_rerun_and_rendered_later(tmp_path, monkeypatch):
+    """A machine without rerun-sdk (the GPU box) leaves replay_request.json; ``jaxwalk replay DIR``
+    re-simulates exactly the requested held-out rollouts of the exported gains and reports where
+    the re-simulated success differs from the run's."""
+    import importlib.util
+    import types
+
+    from jaxwalk import cli
+    from jaxwalk import export as EX
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
+    job = make_job(gens=1, pop=4)
+    out = tmp_path / "run"
+    res = RUN.run(job, out, evaluator=EV.analytic_evaluator(SearchSpace.from_job(job)), progress="none")
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["replay"]["method"].startswith("deferred")
+    req = json.loads((out / "replay" / "replay_request.json").read_text())
+    assert set(req["rollouts"]) == {"best", "median", "worst"}
+    assert not (out / "replay" / "replay.rrd").exists()
+
+    seen = {}
+
+    def fake_record(params, scenarios, key, rollouts, out_dir, *, controller, robot, return_outcome=False):
+        seen.update(params=params, scenarios=scenarios, key=np.asarray(key), rollouts=rollouts, controller=controller)
+        ok = np.array([not req["picks"][lab]["ok"] if lab == "worst" else req["picks"][lab]["ok"] for lab in rollouts])
+        return out_dir / "replay.rrd", types.SimpleNamespace(success=ok)
+
+    monkeypatch.setattr("jaxwalk.sim.record_rollouts", fake_record)
+    assert cli.main(["replay", str(out)]) == 0
+    assert seen["rollouts"] == req["rollouts"] and seen["controller"] == "robotis"
+    assert seen["scenarios"] == job.scenarios.with_rollouts(job.heldout.rollouts)
+    np.testing.assert_array_equal(seen["key"], np.asarray(RUN.generation_key(99, 0, RUN.HELDOUT_STREAM)))
+    assert EX.params_equal(seen["params"], EX.load_params(out / "export"))
+    assert float(seen["params"].balance.foot_roll_gyro_p_gain) == pytest.approx(
+        res.best_values["balance.foot_roll_gyro_p_gain"], rel=1e-6)
+    assert list(RUN.render_replay(out)["mismatch"]) == ["worst"]
+    with pytest.raises(RUN.ResumeError, match="replay_request.json does not exist"):
+        RUN.render_replay(tmp_path / "nothing")

@@ -21,6 +21,7 @@ Files in DIR: ``job.json`` (the validated job), ``log.jsonl``, ``checkpoint.npz`
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import json
 import os
 import sys
@@ -272,6 +273,12 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     request = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
                "key": np.asarray(key).tolist(), "scenarios": SC.describe(scenarios),
                "controller": job.controller, "robot": job.robot}
+    if importlib.util.find_spec("rerun") is None:
+        # a GPU box without rerun-sdk (its wheel is ~170 MB): skip the logged re-run here (a second
+        # compilation) and leave the request; `jaxwalk replay DIR` renders it where rerun is installed
+        atomic_write_text(out_dir / "replay_request.json", json.dumps(request, indent=2))
+        return {"method": "deferred: rerun-sdk is not installed here; `jaxwalk replay "
+                          f"{out_dir.parent}` re-simulates the picks and writes replay/replay.rrd"}
     for module in ("jaxwalk.sim", "jaxwalk.replay"):
         fn = _optional(module, "record_rollouts")
         if fn is not None:
@@ -492,6 +499,38 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path) -> dic
     print(format_table(job, rows))
     print(f"report: {out / 'report.json'}   export: {out / 'export'}   replay: {out / 'replay'}", flush=True)
     return report
+
+
+def render_replay(run_dir) -> dict:
+    """``jaxwalk replay DIR``: write ``DIR/replay/replay.rrd`` from a deferred ``replay_request.json``.
+
+    Re-simulates the requested held-out rollouts of the exported tuned gains (``DIR/export``) on
+    this machine and writes the recording. The rollouts are the same worlds (every random draw
+    comes from the world record), but another backend (CPU here, GPU in the run) rounds
+    differently; where a re-simulated rollout's success differs from the run's held-out result the
+    returned ``mismatch`` says so (and the recording carries the re-simulated outcome).
+    """
+    from jaxwalk import export as EX
+    from jaxwalk import sim
+
+    run_dir = Path(run_dir)
+    req_path = run_dir / "replay" / "replay_request.json"
+    if not req_path.exists():
+        raise ResumeError(f"{req_path} does not exist: nothing to render (was the run finished, and its replay "
+                          "deferred?)")
+    req = json.loads(req_path.read_text())
+    params = EX.load_params(run_dir / "export")
+    entries = tuple(SC.ScenarioEntry(**{k: v for k, v in e.items() if k in SC.ScenarioEntry._fields})
+                    for e in req["scenarios"])
+    import jax.numpy as jnp
+
+    key = jnp.asarray(np.asarray(req["key"], np.uint32))
+    path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
+                                    controller=req["controller"], robot=req["robot"], return_outcome=True)
+    ok = np.asarray(out.success, bool)
+    mismatch = {lab: {"run": bool(req["picks"][lab]["ok"]), "replay": bool(ok[j])}
+                for j, lab in enumerate(req["rollouts"]) if bool(ok[j]) != bool(req["picks"][lab]["ok"])}
+    return {"path": str(path), "mismatch": mismatch}
 
 
 def format_table(job: Job, rows: list) -> str:

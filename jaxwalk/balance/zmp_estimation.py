@@ -12,29 +12,61 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxwalk.xp import component, components, fast_namespace, is_jax
+from jaxwalk.xp import components, fast_namespace, is_jax, logical_not
 
 REL_TOL = 1e-6  # |F.n| / (|F| |n|) below this: force parallel to the slope (eq. 4.29)
 FZ_TOL = 1e-6  # N, |Fz| below this: the foot carries no load
 
 
-def _solve_vs(force, torque, normal, c0):
-    """Cramer's rule on eq. (4.26) for (..., 3) inputs. Returns ``(p_hat (..., 3), ok (...))``."""
-    xp = fast_namespace(force, torque, normal, c0)
-    fx, fy, fz = components(force, 3)
-    kx, ky, kz = components(normal, 3)
-    tx, ty = components(torque, 2)
+def _solve_vs_c(f, k, tx, ty, c0, nnorm, xp):
+    """Cramer's rule on eq. (4.26) on components: ``f = (Fx, Fy, Fz)``, ``k = (kx, ky, kz)``, ``nnorm = |k|``.
+
+    Returns ``(px, py, pz, ok)``. Element-wise only, so (..., ) arrays (JAX) and Python floats (the
+    NumPy runtime, :func:`jaxwalk.xp.components`) take the same IEEE operations."""
+    fx, fy, fz = f
+    kx, ky, kz = k
     fn = fx * kx + fy * ky + fz * kz
     det = fz * fn  # eq. (4.29)
     fnorm = xp.sqrt(fx * fx + fy * fy + fz * fz)
-    nnorm = xp.sqrt(kx * kx + ky * ky + kz * kz)
     ok = (xp.abs(fz) > FZ_TOL) & (xp.abs(fn) > REL_TOL * fnorm * nnorm)
     d = xp.where(ok, det, 1.0)
     # adj(F) V / det F, with adj(F) = cofactor(F)^T of F = [[0, fz, -fy], [-fz, 0, fx], [kx, ky, kz]]
     px = xp.where(ok, (-fx * ky * tx - (fz * kz + fy * ky) * ty + fz * fx * c0) / d, 0.0)
     py = xp.where(ok, ((fz * kz + fx * kx) * tx + fy * kx * ty + fy * fz * c0) / d, 0.0)
     pz = xp.where(ok, (-fz * ky * tx + fz * kx * ty + fz * fz * c0) / d, 0.0)
+    return px, py, pz, ok
+
+
+def _normal_c(normal, xp):
+    """``((kx, ky, kz), |k|)`` of the slope normal."""
+    k = components(normal, 3)
+    return k, xp.sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2])
+
+
+def _solve_vs(force, torque, normal, c0):
+    """Cramer's rule on eq. (4.26) for (..., 3) inputs. Returns ``(p_hat (..., 3), ok (...))``."""
+    xp = fast_namespace(force, torque, normal, c0)
+    k, nnorm = _normal_c(normal, xp)
+    tx, ty = components(torque, 2)
+    px, py, pz, ok = _solve_vs_c(components(force, 3), k, tx, ty, c0, nnorm, xp)
     return xp.stack([px, py, pz], axis=-1), ok
+
+
+def _ssp_c(f, t, r, k, nnorm, c0, xp):
+    """Eq. (4.28) on components: ``r + F^-1 V``. Returns ``(px, py, pz, ok)``."""
+    px, py, pz, ok = _solve_vs_c(f, k, t[0], t[1], c0, nnorm, xp)
+    return r[0] + px, r[1] + py, r[2] + pz, ok
+
+
+def _dsp_c(f_r, t_r, f_l, t_l, r_r, r_l, k, nnorm, c0, xp):
+    """Eq. (D.5)-(D.9) on components (see :func:`zmp_dsp`). Returns ``(px, py, pz, ok)``."""
+    dx, dy, dz = r_l[0] - r_r[0], r_l[1] - r_r[1], r_l[2] - r_r[2]
+    ftot = (f_r[0] + f_l[0], f_r[1] + f_l[1], f_r[2] + f_l[2])
+    flx, fly, flz = f_l
+    vx = flz * dy - fly * dz + (t_r[0] + t_l[0])
+    vy = flx * dz - flz * dx + (t_r[1] + t_l[1])
+    px, py, pz, ok = _solve_vs_c(ftot, k, vx, vy, c0, nnorm, xp)
+    return r_r[0] + px, r_r[1] + py, r_r[2] + pz, ok
 
 
 def zmp_on_virtual_slope(force, torque, normal, c0=0.0):
@@ -66,8 +98,10 @@ def zmp_on_virtual_slope(force, torque, normal, c0=0.0):
 
 def zmp_ssp(force, torque, r_foot, normal, c0=0.0):
     """ZMP in S_robot at SSP: ``p_est = r_robot->i + F^-1 V`` (eq. 4.28). Returns ``(p, ok)``."""
-    p_hat, ok = _solve_vs(force, torque, normal, c0)
-    return r_foot + p_hat, ok
+    xp = fast_namespace(force, torque, r_foot, normal, c0)
+    k, nnorm = _normal_c(normal, xp)
+    px, py, pz, ok = _ssp_c(components(force, 3), components(torque, 2), components(r_foot, 3), k, nnorm, c0, xp)
+    return xp.stack([px, py, pz], axis=-1), ok
 
 
 def zmp_dsp(f_r, t_r, f_l, t_l, r_rf, r_lf, normal, c0=0.0):
@@ -77,16 +111,26 @@ def zmp_dsp(f_r, t_r, f_l, t_l, r_rf, r_lf, normal, c0=0.0):
     ``F_tot`` and ``V = [Fz_l y - Fy_l z + tau_x,tot, Fx_l z - Fz_l x + tau_y,tot, c0]``.
     """
     xp = fast_namespace(f_r, t_r, f_l, t_l, r_rf, r_lf, normal)
-    d = r_lf - r_rf
-    ftot = f_r + f_l
-    ttot = t_r + t_l
-    flx, fly, flz = components(f_l, 3)
-    dx, dy, dz = components(d, 3)
-    vx = flz * dy - fly * dz + component(ttot, 0)
-    vy = flx * dz - flz * dx + component(ttot, 1)
-    v = xp.stack([vx, vy, 0.0 * vx], axis=-1)
-    p_hat, ok = _solve_vs(ftot, v, normal, c0)
-    return r_rf + p_hat, ok
+    k, nnorm = _normal_c(normal, xp)
+    px, py, pz, ok = _dsp_c(components(f_r, 3), components(t_r, 2), components(f_l, 3), components(t_l, 2),
+                            components(r_rf, 3), components(r_lf, 3), k, nnorm, c0, xp)
+    return xp.stack([px, py, pz], axis=-1), ok
+
+
+def estimate_zmp_c(f_r, t_r, f_l, t_l, r_r, r_l, normal, on_r, on_l, c0=0.0):
+    """:func:`estimate_zmp` on components (``f_*``, ``r_*``: 3 scalars or arrays; ``t_*``: at least the
+    x, y torques), for callers that hold them already. Returns ``(p (..., 3), ok)``."""
+    xp = fast_namespace(f_r, f_l, normal, on_r)
+    k, nnorm = _normal_c(normal, xp)
+    d = _dsp_c(f_r, t_r, f_l, t_l, r_r, r_l, k, nnorm, c0, xp)
+    pr = _ssp_c(f_r, t_r, r_r, k, nnorm, c0, xp)
+    pl = _ssp_c(f_l, t_l, r_l, k, nnorm, c0, xp)
+    both = on_r & on_l
+    only_r = on_r & logical_not(on_l)
+    only_l = on_l & logical_not(on_r)
+    p = xp.stack([xp.where(both, d[i], xp.where(only_r, pr[i], pl[i])) for i in (0, 1, 2)], axis=-1)
+    ok = xp.where(both, d[3], xp.where(only_r, pr[3], only_l & pl[3]))
+    return p, ok
 
 
 def estimate_zmp(force, torque, r_feet, normal, on_ground, c0=0.0):
@@ -95,13 +139,6 @@ def estimate_zmp(force, torque, r_feet, normal, on_ground, c0=0.0):
 
     ``force``, ``torque``, ``r_feet``: (2, 3) [right, left]; ``on_ground``: (2,) bool.
     """
-    xp = fast_namespace(force, torque, r_feet, normal, on_ground)
-    p_d, ok_d = zmp_dsp(force[0], torque[0], force[1], torque[1], r_feet[0], r_feet[1], normal, c0)
-    p_r, ok_r = zmp_ssp(force[0], torque[0], r_feet[0], normal, c0)
-    p_l, ok_l = zmp_ssp(force[1], torque[1], r_feet[1], normal, c0)
-    both = on_ground[0] & on_ground[1]
-    only_r = on_ground[0] & ~on_ground[1]
-    only_l = on_ground[1] & ~on_ground[0]
-    p = xp.where(both, p_d, xp.where(only_r, p_r, p_l))
-    ok = xp.where(both, ok_d, xp.where(only_r, ok_r, only_l & ok_l))
-    return p, ok
+    return estimate_zmp_c(components(force[0], 3), components(torque[0], 2), components(force[1], 3),
+                          components(torque[1], 2), components(r_feet[0], 3), components(r_feet[1], 3), normal,
+                          on_ground[0], on_ground[1], c0)
