@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxwalk.xp import components, cos_sin_components, entry, fast_namespace
+from jaxwalk.xp import components, cos_sin_components, fast_namespace
 
 # ---------------------------------------------------------------- constants (ROBOTIS_STACK §3.1)
 THIGH_LENGTH = 0.300  # m, hip-pitch axis -> knee axis
@@ -57,6 +57,7 @@ def _side_index(side: str) -> int:
 
 _HIP_OFFSETS = (np.array([0.0, -LEG_SIDE_OFFSET / 2.0, 0.0]), np.array([0.0, LEG_SIDE_OFFSET / 2.0, 0.0]))
 _SIGNS = (JOINT_SIGNS[0:6].copy(), JOINT_SIGNS[6:12].copy())
+_HIP_Y = (-LEG_SIDE_OFFSET / 2.0, LEG_SIDE_OFFSET / 2.0)  # hip centres' y in the CoB frame [m]
 
 
 def hip_offset(side: str) -> np.ndarray:
@@ -87,28 +88,79 @@ def rpy_to_matrix(rpy):
     """``R = Rz(yaw) Ry(pitch) Rx(roll)`` for ``rpy = (roll, pitch, yaw)`` [rad], shape (..., 3)."""
     xp = fast_namespace(rpy)
     rpy = xp.asarray(rpy)
-    # the product Rz Ry Rx written out (one stack instead of three matrices and two matmuls: the
-    # NumPy runtime is call-overhead bound)
-    (cr, cp, cy), (sr, sp, sy) = cos_sin_components(rpy, 3)
-    m = xp.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
-                  sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
-                  -sp, cp * sr, cp * cr], axis=-1)
+    m = xp.stack(rpy_to_matrix_c(rpy), axis=-1)
     return m.reshape((3, 3) if rpy.ndim == 1 else rpy.shape[:-1] + (3, 3))
 
 
 def matrix_to_rpy(m):
     """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2])."""
     xp = fast_namespace(m)
-    m00, m10, m20, m21, m22 = entry(m, 0, 0), entry(m, 1, 0), entry(m, 2, 0), entry(m, 2, 1), entry(m, 2, 2)
+    return xp.stack(matrix_to_rpy_c(matrix_components(m)), axis=-1)
+
+
+# ---------------------------------------------------------------- rotations on components
+# A rotation as its 9 entries, row-major ``(m00, m01, m02, m10, ..., m22)``: Python floats in the NumPy
+# runtime (a 3x3 NumPy op costs ~1-3 us, the written-out product on floats ~1 us), (...)-arrays under
+# JAX (the same element-wise operations; XLA may round the sums of products differently from its own
+# matmul in the last ulp). The matrix functions above are these, stacked.
+def rpy_to_matrix_c(rpy):
+    """:func:`rpy_to_matrix` on components: ``rpy`` (..., 3) or 3 components -> 9 entries (row-major)."""
+    # the product Rz Ry Rx written out
+    (cr, cp, cy), (sr, sp, sy) = cos_sin_components(rpy, 3)
+    return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+            -sp, cp * sr, cp * cr)
+
+
+def matrix_components(m):
+    """The 9 entries (row-major) of a (..., 3, 3) matrix; a tuple is taken as the entries already."""
+    if type(m) is tuple:
+        return m
+    if type(m) is np.ndarray and m.shape == (3, 3) and m.dtype == np.float64:
+        return tuple(m.ravel().tolist())  # Python floats (jaxwalk.xp.components)
+    return components(m.reshape(m.shape[:-2] + (9,)), 9)
+
+
+def matrix_of(m9):
+    """The (..., 3, 3) matrix of 9 entries (inverse of :func:`matrix_components`)."""
+    xp = fast_namespace(m9)
+    m = xp.stack(m9, axis=-1)
+    return m.reshape(m.shape[:-1] + (3, 3))
+
+
+def matrix_to_rpy_c(m):
+    """:func:`matrix_to_rpy` on the 9 entries: ``(roll, pitch, yaw)`` (pitch in [-pi/2, pi/2])."""
+    m00, _, _, m10, _, _, m20, m21, m22 = m
+    xp = fast_namespace(m00, m10, m20, m21, m22)
     roll = xp.arctan2(m21, m22)
-    pitch = xp.arctan2(-m20, xp.sqrt(m21 ** 2 + m22 ** 2))
+    pitch = xp.arctan2(-m20, xp.sqrt(m21 * m21 + m22 * m22))  # not **: a Python float ** raises on overflow
     yaw = xp.arctan2(m10, m00)
-    return xp.stack([roll, pitch, yaw], axis=-1)
+    return roll, pitch, yaw
 
 
-def _swapT(m):
-    xp = fast_namespace(m)
-    return xp.swapaxes(m, -1, -2)
+def matmul_c(a, b):
+    """``A B`` on the 9 entries of each (row-major in, row-major out)."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    return (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22,
+            a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22,
+            a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22)
+
+
+def matmul_tn_c(a, b):
+    """``A^T B`` on the 9 entries of each."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
+    return (a00 * b00 + a10 * b10 + a20 * b20, a00 * b01 + a10 * b11 + a20 * b21, a00 * b02 + a10 * b12 + a20 * b22,
+            a01 * b00 + a11 * b10 + a21 * b20, a01 * b01 + a11 * b11 + a21 * b21, a01 * b02 + a11 * b12 + a21 * b22,
+            a02 * b00 + a12 * b10 + a22 * b20, a02 * b01 + a12 * b11 + a22 * b21, a02 * b02 + a12 * b12 + a22 * b22)
+
+
+def matvec_t_c(a, v):
+    """``A^T v`` on the 9 entries of ``A`` and 3 components of ``v``."""
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
+    v0, v1, v2 = v
+    return (a00 * v0 + a10 * v1 + a20 * v2, a01 * v0 + a11 * v1 + a21 * v2, a02 * v0 + a12 * v1 + a22 * v2)
 
 
 def _vec(m, v):
@@ -166,16 +218,23 @@ def leg_ik_raw(pos, rot):
     xp = fast_namespace(pos, rot)
     pos = xp.asarray(pos)
     rot = xp.asarray(rot)
-    # written out on scalars ([..., i]; NumPy/Python scalars in the runtime, ~10x cheaper than 3x3 ops)
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = components(rot.reshape(rot.shape[:-2] + (9,)), 9)
-    px, py, pz = components(pos, 3)
+    raw, reachable = leg_ik_raw_c(components(pos, 3), matrix_components(rot))
+    return xp.stack(raw, axis=-1), xp.asarray(reachable)  # an array, never a Python bool
+
+
+def leg_ik_raw_c(p, r):
+    """:func:`leg_ik_raw` on components: ``p`` 3 components, ``r`` 9 entries (row-major) ->
+    ``((a1, ..., a6), reachable)`` (Python floats and a bool in the NumPy runtime)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    px, py, pz = p
+    xp = fast_namespace(px, r00)
     # hip centre seen from the ankle, foot axes: -R^T (p + l_a R e_z) = -R^T p - l_a e_z
     rx = -(r00 * px + r10 * py + r20 * pz)
     ry = -(r01 * px + r11 * py + r21 * pz)
     rz = -(r02 * px + r12 * py + r22 * pz) - ANKLE_LENGTH
     c2 = rx * rx + ry * ry + rz * rz
     cos_knee = (c2 - THIGH_LENGTH**2 - CALF_LENGTH**2) / (2.0 * THIGH_LENGTH * CALF_LENGTH)
-    reachable = xp.asarray((cos_knee <= 1.0) & (cos_knee >= -1.0) & (rz > 0.0))  # an array, never a Python bool
+    reachable = (cos_knee <= 1.0) & (cos_knee >= -1.0) & (rz > 0.0)
     eps = 1e-9
     a4 = xp.arccos(xp.clip(cos_knee, -1.0 + eps, 1.0 - eps))
     a6 = xp.arctan2(ry, rz)
@@ -191,7 +250,7 @@ def leg_ik_raw(pos, rot):
     a2 = xp.arcsin(xp.clip(h21, -1.0, 1.0))
     a1 = xp.arctan2(-h01, h11)
     a3 = xp.arctan2(-h20, h22)
-    return xp.stack([a1, a2, a3, a4, a5, a6], axis=-1), reachable
+    return (a1, a2, a3, a4, a5, a6), reachable
 
 
 def leg_fk(q, side: str):
@@ -223,19 +282,35 @@ def legs_ik_rel(rf_pos, rf_rpy, lf_pos, lf_rpy, cob_pos=None, cob_rpy=None):
     """:func:`legs_ik` that also returns the feet rotations relative to the CoB, ``R_cob^T R_f``
     (right, left), for checks on the same pose (the hip-yaw guard) without rebuilding them."""
     xp = fast_namespace(rf_pos, rf_rpy, lf_pos, lf_rpy, cob_pos, cob_rpy)
-    rf_pos = xp.asarray(rf_pos)
-    cob_pos = xp.zeros_like(rf_pos) if cob_pos is None else xp.asarray(cob_pos)
-    cob_rpy = xp.zeros_like(rf_pos) if cob_rpy is None else xp.asarray(cob_rpy)
-    r_cob_t = _swapT(rpy_to_matrix(cob_rpy))
-    out, oks, rels = [], [], []
+    q, (ok_r, ok_l), (rel_r, rel_l) = legs_ik_rel_c(rf_pos, rf_rpy, lf_pos, lf_rpy, cob_pos, cob_rpy)
+    return q, xp.stack([xp.asarray(ok_r), xp.asarray(ok_l)], axis=-1), (matrix_of(rel_r), matrix_of(rel_l))
+
+
+_SIGNS_F = tuple(JOINT_SIGNS.tolist())  # Python floats: a sign flip is exact on any float type
+
+
+def legs_ik_rel_c(rf_pos, rf_rpy, lf_pos, lf_rpy, cob_pos=None, cob_rpy=None):
+    """:func:`legs_ik_rel` on components: returns ``(q (..., 12), (reachable right, left),
+    (R_cob^T R_rf, R_cob^T R_lf) as 9 entries each)``. Poses: (..., 3) arrays or 3 components;
+    ``cob_pos``/``cob_rpy`` None: the identity (the feet are in the CoB frame already)."""
+    xp = fast_namespace(rf_pos, rf_rpy, lf_pos, lf_rpy, cob_pos, cob_rpy)
+    c = (0.0, 0.0, 0.0) if cob_pos is None else components(cob_pos, 3)
+    rc = None if cob_rpy is None else rpy_to_matrix_c(cob_rpy)
+    raw, oks, rels = [], [], []
     for i, fp, frpy in ((0, rf_pos, rf_rpy), (1, lf_pos, lf_rpy)):
-        p = _vec(r_cob_t, xp.asarray(fp) - cob_pos) - _HIP_OFFSETS[i]
-        r_rel = r_cob_t @ rpy_to_matrix(frpy)
-        raw, ok = leg_ik_raw(p, r_rel)
-        out.append(raw)
+        f = components(fp, 3)
+        d = (f[0] - c[0], f[1] - c[1], f[2] - c[2])
+        r_f = rpy_to_matrix_c(frpy)
+        if rc is not None:
+            d = matvec_t_c(rc, d)
+            r_f = matmul_tn_c(rc, r_f)
+        p = (d[0], d[1] - _HIP_Y[i], d[2])  # p = R_cob^T (p_f - p_cob) - hip (hip x = z = 0)
+        a, ok = leg_ik_raw_c(p, r_f)
+        raw.extend(a)
         oks.append(ok)
-        rels.append(r_rel)
-    return xp.concatenate(out, axis=-1) * JOINT_SIGNS, xp.stack(oks, axis=-1), tuple(rels)
+        rels.append(r_f)
+    q = xp.stack([a * s for a, s in zip(raw, _SIGNS_F)], axis=-1)
+    return q, tuple(oks), tuple(rels)
 
 
 def legs_fk(q):

@@ -59,6 +59,10 @@ _F64 = np.dtype(np.float64)
 _F64S = np.float64
 _NPBOOL, _NP_TRUE, _NP_FALSE = np.bool_, np.True_, np.False_
 _mcos, _msin, _matan2 = math.cos, math.sin, math.atan2
+_BOOL = np.dtype(bool)
+# dtypes whose 1-D arrays `components` gives as Python scalars (float, bool, int)
+_PY_DTYPES = frozenset([_F64, _BOOL] + [np.dtype(t) for t in (np.int8, np.int16, np.int32, np.int64)])
+_count_nonzero = np.count_nonzero
 
 
 def _stack(arrays, axis=0):
@@ -110,11 +114,29 @@ def _cross(a, b):
 
 
 def _any(a, axis=None):
-    return a.any() if axis is None and type(a) is _ndarray else np.any(a, axis=axis)
+    """np.any; for a whole bool array ``count_nonzero`` (~0.5 us against ~1.9 us), a bool scalar as is."""
+    t = type(a)
+    if axis is None:
+        if t is _ndarray and a.dtype is _BOOL:
+            return _NP_TRUE if _count_nonzero(a) else _NP_FALSE
+        if t is _NPBOOL:
+            return a
+        if t is bool:
+            return _NP_TRUE if a else _NP_FALSE
+    return np.any(a, axis=axis)
 
 
 def _all(a, axis=None):
-    return a.all() if axis is None and type(a) is _ndarray else np.all(a, axis=axis)
+    """np.all; for a whole bool array ``count_nonzero`` (~0.5 us against ~1.9 us), a bool scalar as is."""
+    t = type(a)
+    if axis is None:
+        if t is _ndarray and a.dtype is _BOOL:
+            return _NP_TRUE if _count_nonzero(a) == a.size else _NP_FALSE
+        if t is _NPBOOL:
+            return a
+        if t is bool:
+            return _NP_TRUE if a else _NP_FALSE
+    return np.all(a, axis=axis)
 
 
 def _sum(a, axis=None):
@@ -191,11 +213,18 @@ def fast_namespace(*arrays: Any):
 def components(x, n: int):
     """``(x[..., 0], ..., x[..., n-1])``; for a 1-D NumPy array ``x[i]`` (NumPy scalars, whose
     arithmetic is ~10x cheaper than on the 0-d arrays ``x[..., i]`` gives), as Python floats for
-    float64 (the same IEEE values, ~3x cheaper again). Python floats raise on a division by zero
+    float64 (the same IEEE values, ~3x cheaper again) and Python bools/ints for bool and integer
+    arrays (a NumPy bool scalar combined with a Python bool by ``&``/``|`` costs ~1.2 us against
+    ~0.02 us for two of one kind, so the runtime keeps one kind: Python's); a tuple is taken as
+    components already. Use :func:`logical_not`, never ``~``, on such a bool (``~True == -2``).
+    Python floats raise on a division by zero
     and on ``**`` overflow where NumPy returns inf: guard divisions with ``where`` (as JAX code
     must anyway, for its gradients)."""
-    if type(x) is _ndarray and x.ndim == 1:
-        if x.dtype == _F64:
+    tx = type(x)
+    if tx is tuple:  # already components (the ``*_c`` functions of jaxwalk.balance)
+        return x if len(x) == n else x[:n]
+    if tx is _ndarray and x.ndim == 1:
+        if x.dtype in _PY_DTYPES:  # Python float / bool / int
             v = x.tolist()
             return tuple(v) if len(v) == n else tuple(v[:n])
         if n == 3:
@@ -208,8 +237,21 @@ def components(x, n: int):
 
 def cos_sin_components(x, n: int):
     """``(cos x[..., 0..n-1], sin x[..., 0..n-1])``; for a 1-D float64 NumPy array computed with
-    :mod:`math` on Python floats (same IEEE float64 values up to libm rounding, ~10x cheaper)."""
-    if type(x) is _ndarray and x.ndim == 1 and x.dtype == _F64:
+    :mod:`math` on Python floats (same IEEE float64 values up to libm rounding, ~10x cheaper); a
+    tuple is taken as the components already (see :func:`components`)."""
+    tx = type(x)
+    if tx is tuple:
+        if n == 3:
+            a, b, c = x[0], x[1], x[2]
+            ta, tb, tc = type(a), type(b), type(c)
+            if (ta is float or ta is _F64S) and (tb is float or tb is _F64S) and (tc is float or tc is _F64S):
+                try:
+                    return (_mcos(a), _mcos(b), _mcos(c)), (_msin(a), _msin(b), _msin(c))
+                except ValueError:  # inf
+                    pass
+        xp = fast_namespace(*x)
+        return tuple([xp.cos(a) for a in x[:n]]), tuple([xp.sin(a) for a in x[:n]])
+    if tx is _ndarray and x.ndim == 1 and x.dtype == _F64:
         try:
             if n == 3:
                 a, b, c = x.tolist()
@@ -223,21 +265,80 @@ def cos_sin_components(x, n: int):
 
 
 def logical_not(x):
-    """``~x`` for booleans; for a NumPy/Python bool scalar without the ufunc (~0.8 us -> ~0.05 us)."""
+    """``~x`` for booleans; for a NumPy/Python bool scalar without the ufunc (~0.8 us -> ~0.05 us),
+    of the same kind (``not x`` for a Python bool: ``~True`` is the int -2)."""
     t = type(x)
-    if t is _NPBOOL or t is bool:
+    if t is bool:
+        return not x
+    if t is _NPBOOL:
         return _NP_FALSE if x else _NP_TRUE
     return ~x
+
+
+def as_int32(x):
+    """``xp.int32(x)``: an int32 array/scalar; for a Python int or bool (the runtime's scalars, see
+    :func:`components`) the Python int itself (comparisons then give Python bools)."""
+    t = type(x)
+    if t is int or t is bool:
+        return int(x)
+    xp = fast_namespace(x)
+    return xp.int32(x)
+
+
+def python_scalars(tree):
+    """``tree`` (nested NamedTuples / tuples) with every 0-d float64, bool or integer NumPy array or
+    scalar replaced by the Python scalar of the same value (the NumPy runtime's scalar kinds, see
+    :func:`components`); other leaves unchanged. NumPy only (JAX trees are returned as they are)."""
+    t = type(tree)
+    if t is _ndarray:
+        return tree.item() if tree.ndim == 0 and tree.dtype in _PY_DTYPES else tree
+    if isinstance(tree, np.generic):
+        return tree.item() if tree.dtype in _PY_DTYPES else tree
+    if isinstance(tree, tuple):
+        vals = [python_scalars(v) for v in tree]
+        return t(*vals) if hasattr(tree, "_fields") else t(vals)
+    return tree
 
 
 def entry(m, i: int, j: int):
     """``m[..., i, j]`` (``m[i, j]``, a NumPy scalar, for a 2-D NumPy array; a Python float for
     float64, see :func:`components`)."""
     if type(m) is _ndarray and m.ndim == 2:
-        return m.item(i, j) if m.dtype == _F64 else m[i, j]
+        return m.item(i, j) if (m.dtype is _F64 or m.dtype == _F64) else m[i, j]
     return m[..., i, j]
 
 
 def component(x, i: int):
-    """``x[..., i]`` (``x[i]``, a NumPy scalar, for a 1-D NumPy array)."""
-    return x[i] if type(x) is _ndarray and x.ndim == 1 else x[..., i]
+    """``x[..., i]`` (for a 1-D NumPy array ``x[i]``: a Python float/bool/int for float64, bool and
+    integer arrays as in :func:`components`, else a NumPy scalar)."""
+    if type(x) is _ndarray and x.ndim == 1:
+        return x.item(i) if x.dtype in _PY_DTYPES else x[i]
+    return x[..., i]
+
+
+def stack_rows(rows):
+    """``xp.stack([xp.stack(row) for row in rows])``: a (n, m, ...) array from n rows of m scalars (or
+    equal-shape arrays); one ``np.array`` call for NumPy inputs."""
+    xp = fast_namespace(rows)
+    if xp is npfast:
+        return np.array(rows)
+    return xp.stack([xp.stack(list(r)) for r in rows])
+
+
+def row_components(m, n: int):
+    """``(components(m[..., 0, :], n), components(m[..., 1, :], n), ...)``; for a 2-D float64 NumPy
+    array one ``tolist`` (rows of Python floats)."""
+    if type(m) is _ndarray and m.ndim == 2 and m.dtype == _F64 and m.shape[1] == n:
+        return tuple([tuple(r) for r in m.tolist()])
+    return tuple([components(m[..., i, :], n) for i in range(m.shape[-2])])
+
+
+def stack_as(values, dtype, axis=-1):
+    """``xp.asarray(xp.stack(values, axis), dtype=dtype)``; one ``np.array(values, dtype)`` call for
+    NumPy scalars (the JAX expression is unchanged)."""
+    xp = fast_namespace(values)
+    if xp is npfast and axis in (0, -1):
+        v0 = values[0]
+        if type(v0) is not _ndarray or v0.ndim == 0:
+            return np.array(values, dtype=dtype)
+    return xp.asarray(xp.stack(values, axis=axis), dtype=dtype)

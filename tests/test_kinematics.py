@@ -157,3 +157,92 @@ def test_npfast_helpers_match_numpy():
     assert npfast.where(s > t, s, t) == np.where(s > t, s, t)
     assert npfast.where(s < t, s, t) == np.where(s < t, s, t)
     assert npfast.float64 is np.float64 and npfast.linalg is np.linalg
+
+
+def test_rotation_components_match_matrix_algebra():
+    """The component rotation maths (the NumPy runtime's scalar path, Python floats) against NumPy
+    matrix products of the elementary rotations, single and batched, and under jit (float64)."""
+    import jax
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(4)
+    rpy = rng.uniform(-1.2, 1.2, size=(8, 3))
+    a, b, v = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)), rng.normal(size=3)
+    ref = np.array([K.rot_z(y) @ K.rot_y(p) @ K.rot_x(r) for r, p, y in rpy])  # R = Rz Ry Rx (ZYX)
+    one = K.rpy_to_matrix_c(rpy[0])
+    assert all(type(x) is float for x in one)  # the scalar path
+    np.testing.assert_allclose(np.reshape(one, (3, 3)), ref[0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.reshape(K.rpy_to_matrix_c(tuple(rpy[0].tolist())), (3, 3)), ref[0], atol=1e-15)
+    np.testing.assert_allclose(K.matrix_of(K.rpy_to_matrix_c(rpy)), ref, rtol=0, atol=1e-15)  # (8, 3) batch
+    np.testing.assert_allclose(K.rpy_to_matrix(rpy), ref, rtol=0, atol=1e-15)
+    ma, mb = K.matrix_components(a), K.matrix_components(b)
+    assert K.matrix_components(ma) is ma and np.array_equal(K.matrix_of(ma), a)
+    np.testing.assert_allclose(np.reshape(K.matmul_c(ma, mb), (3, 3)), a @ b, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(np.reshape(K.matmul_tn_c(ma, mb), (3, 3)), a.T @ b, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(K.matvec_t_c(ma, tuple(v)), a.T @ v, rtol=1e-14, atol=1e-14)
+    back = np.array([K.matrix_to_rpy_c(K.matrix_components(r)) for r in ref])
+    np.testing.assert_allclose(back, rpy, rtol=0, atol=1e-12)  # |pitch| < pi/2: unique angles
+    with jax.enable_x64(True):
+        f = jax.jit(lambda x: K.matrix_to_rpy(K.matrix_of(K.matmul_c(K.rpy_to_matrix_c(x), K.rpy_to_matrix_c(-x)))))
+        got = np.asarray(f(jnp.asarray(rpy)))
+    want = K.matrix_to_rpy(ref @ np.array([K.rot_z(-y) @ K.rot_y(-p) @ K.rot_x(-r) for r, p, y in rpy]))
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_legs_ik_scalar_path_matches_batched_path():
+    """legs_ik_rel_c on one pose (Python floats) equals the batched NumPy arrays path, its rotations are
+    R_cob^T R_f, and an unreachable leg is flagged (a bool, usable with logical_not)."""
+    from jaxwalk.xp import logical_not
+
+    rng = np.random.default_rng(5)
+    q = _random_reachable_q(rng, 6)
+    rp, rr, lp, lr = K.legs_fk(q)
+    cob, cob_rpy = rng.normal(0, 0.02, (6, 3)), rng.normal(0, 0.05, (6, 3))
+    rc = K.rpy_to_matrix(cob_rpy)
+    rpw, lpw = cob + np.einsum("nij,nj->ni", rc, rp), cob + np.einsum("nij,nj->ni", rc, lp)
+    rrpy, lrpy = K.matrix_to_rpy(rc @ rr), K.matrix_to_rpy(rc @ lr)
+    q_b, ok_b, (rel_rb, rel_lb) = K.legs_ik_rel(rpw, rrpy, lpw, lrpy, cob, cob_rpy)
+    assert q_b.shape == (6, 12) and ok_b.shape == (6, 2) and ok_b.all()
+    np.testing.assert_allclose(q_b, q, rtol=0, atol=1e-9)
+    for i in range(6):
+        q1, (ok_r, ok_l), (rel_r, rel_l) = K.legs_ik_rel_c(rpw[i], rrpy[i], lpw[i], lrpy[i], cob[i], cob_rpy[i])
+        np.testing.assert_allclose(q1, q_b[i], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(K.matrix_of(rel_r), rc[i].T @ K.rpy_to_matrix(rrpy[i]), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(K.matrix_of(rel_l), rel_lb[i], rtol=0, atol=1e-14)
+        assert ok_r and ok_l
+    y = K.LEG_SIDE_OFFSET / 2
+    _, (ok_r, ok_l), _ = K.legs_ik_rel_c(np.array([0.0, -y, -0.8]), np.zeros(3), np.array([0.0, y, -0.6]),
+                                         np.zeros(3))
+    assert not ok_r and ok_l and logical_not(ok_r) and not logical_not(ok_l)
+
+
+def test_runtime_scalar_kinds():
+    """jaxwalk.xp scalar helpers: components/component give Python scalars for float64, bool and int
+    arrays; logical_not keeps a Python bool a bool (``~True`` would be -2); python_scalars and as_int32."""
+    from typing import NamedTuple
+
+    from jaxwalk.xp import as_int32, component, components, cos_sin_components, logical_not, python_scalars
+
+    b, i32 = np.array([True, False]), np.array([3, -1], dtype=np.int32)
+    assert components(b, 2) == (True, False) and all(type(x) is bool for x in components(b, 2))
+    assert components(i32, 2) == (3, -1) and all(type(x) is int for x in components(i32, 2))
+    assert type(component(np.array([0.5, 1.5]), 1)) is float and component(i32, 0) == 3
+    f32 = components(np.array([0.1, 0.2], dtype=np.float32), 2)
+    assert all(type(x) is np.float32 for x in f32)  # float32 keeps its precision
+    assert logical_not(True) is False and logical_not(False) is True
+    assert logical_not(np.True_) is np.False_ and np.array_equal(logical_not(b), ~b)
+    assert as_int32(True) == 1 and type(as_int32(4)) is int and as_int32(np.int64(7)).dtype == np.int32
+    (c0, c1, c2), (s0, s1, s2) = cos_sin_components((0.3, np.float64(-1.0), 2.0), 3)
+    np.testing.assert_allclose([c0, c1, c2, s0, s1, s2], [*np.cos([0.3, -1.0, 2.0]), *np.sin([0.3, -1.0, 2.0])])
+    with np.errstate(invalid="ignore"):  # math.cos raises on inf: NumPy's nan instead
+        (ci, _, _), _ = cos_sin_components((np.inf, 0.0, 0.0), 3)
+    assert np.isnan(ci)
+
+    class S(NamedTuple):
+        a: object
+        b: object
+        c: object
+
+    s = python_scalars(S(np.zeros((), bool), (np.float64(2.5), np.zeros(2)), np.zeros((), np.int32)))
+    assert type(s) is S and s.a is False and s.b[0] == 2.5 and type(s.b[0]) is float and type(s.c) is int
+    assert type(s.b[1]) is np.ndarray and s.b[1].shape == (2,)

@@ -176,3 +176,20 @@ def test_runtime_refuses_bad_inputs():
         Runtime(p._replace(balance=p.balance._replace(foot_x_force_p_gain=1.0)))
     with pytest.raises(RuntimeError, match="no footstep plan"):
         Runtime(p).step(_standing_meas(0.0), 0.0)
+
+
+@pytest.mark.parametrize("kind", ["robotis", "thesis"])
+def test_huge_finite_readings_do_not_raise(kind):
+    """The runtime's scalars are Python floats, whose ``**`` raises OverflowError where NumPy gives inf:
+    finite but absurd readings must still give a finite command (the IK holds the last one)."""
+    rt = Runtime(default_params(kind), kind)
+    rt.load_plan(straight_walk(n_steps=2))
+    with np.errstate(all="ignore"):
+        for k in range(12):
+            t = k * 0.008
+            m = _standing_meas(t)
+            if k >= 6:
+                # roll/pitch terms ~4e200: finite, their squares overflow
+                m = m._replace(ft_r=np.full(6, 1e200), imu_quat=np.full(4, 1e100), imu_gyro=np.full(3, 1e300))
+            q, st = rt.step(m, t)
+            assert np.isfinite(q).all()

@@ -17,8 +17,8 @@ from jaxwalk.balance import thesis as _thesis
 from jaxwalk.balance.core import BalanceState, Diagnostics, init_balance_state, poses_of
 from jaxwalk.balance.joint_feedback import hip_roll_swap, joint_feedback
 from jaxwalk.balance.safety import safety_update
-from jaxwalk.kinematics import initial_pose_angles, legs_ik_rel, rpy_to_matrix
-from jaxwalk.xp import fast_namespace
+from jaxwalk.kinematics import initial_pose_angles, legs_ik_rel_c, rpy_to_matrix
+from jaxwalk.xp import as_int32, fast_namespace, logical_not, stack_as
 
 KINDS = ("robotis", "thesis", "open_loop")
 MAX_HIP_YAW = 30.0 * 3.141592653589793 / 180.0  # rad, ROBOTIS IK guard (§1.5)
@@ -115,16 +115,19 @@ def control_tick(ctrl_state: ControllerState, ref, meas, params, kind: str = "ro
     """
     xp = fast_namespace(ctrl_state, ref, meas, params)
     bal, out, diag = step(ctrl_state.balance, ref, meas, params, kind)
-    q_ik, reach, (r_rel_r, r_rel_l) = legs_ik_rel(out.rf_pos, out.rf_rpy, out.lf_pos, out.lf_rpy, out.cob_pos,
-                                                  out.cob_rpy)
-    ik_ok = reach & _hip_yaw_ok_rel(r_rel_r, r_rel_l)  # hip_yaw_ok(out) on the IK's own rotations
+    q_ik, (reach_r, reach_l), (r_rel_r, r_rel_l) = legs_ik_rel_c(out.rf_pos, out.rf_rpy, out.lf_pos, out.lf_rpy,
+                                                                 out.cob_pos, out.cob_rpy)
+    # hip_yaw_ok(out) on the IK's own rotations (entries m10, m00 of R_cob^T R_f)
+    ok_r = reach_r & (xp.abs(xp.arctan2(r_rel_r[3], r_rel_r[0])) <= MAX_HIP_YAW)
+    ok_l = reach_l & (xp.abs(xp.arctan2(r_rel_l[3], r_rel_l[0])) <= MAX_HIP_YAW)
+    ik_ok = stack_as([ok_r, ok_l], bool)
     q_ik = hip_roll_swap(q_ik, ref, params.balance.hip_roll_swap_angle_rad)
     jf = params.joint_feedback
     q_new, e_new = joint_feedback(q_ik, meas.joint_pos, ctrl_state.jf_err, jf.p, jf.d)
-    good = ik_ok[0] & ik_ok[1]
-    hold = ~good | diag.stopped
+    bad = logical_not(ok_r & ok_l)
+    hold = bad | diag.stopped
     q_cmd = xp.where(hold, ctrl_state.q_cmd, q_new)
     jf_err = xp.where(hold, ctrl_state.jf_err, e_new)
-    fails = ctrl_state.ik_fail_count + (~good).astype(xp.int32)
-    diag = diag._replace(ik_ok=ik_ok, ik_hold=~good)
-    return ControllerState(bal, jf_err, q_cmd, fails.astype(xp.int32)), q_cmd, diag
+    fails = ctrl_state.ik_fail_count + xp.where(bad, 1, 0)
+    diag = diag._replace(ik_ok=ik_ok, ik_hold=bad)
+    return ControllerState(bal, jf_err, q_cmd, as_int32(fails)), q_cmd, diag

@@ -6,10 +6,10 @@ from typing import NamedTuple
 
 from jaxwalk.balance.filters import lpf, lpf_alpha
 from jaxwalk.balance.phases import LandingState, landing_init
-from jaxwalk.balance.preprocess import ft_scale_factor, ft_scaled, ft_to_robot, gyro_roll_pitch, imu_roll_pitch
+from jaxwalk.balance.preprocess import ft_scale_factor, ft_scaled_c, ft_to_robot_c, imu_roll_pitch_c
 from jaxwalk.balance.safety import SafetyState, safety_init
-from jaxwalk.kinematics import matrix_to_rpy, rpy_to_matrix
-from jaxwalk.xp import fast_namespace
+from jaxwalk.kinematics import matmul_c, matrix_components, matrix_to_rpy_c, rpy_to_matrix_c
+from jaxwalk.xp import components, fast_namespace, stack_rows
 
 
 class BalanceState(NamedTuple):
@@ -99,70 +99,109 @@ def sense(meas, ref, params, r_ft_on, r_feet=None):
     the desired feet rotations ``(R_rf, R_lf)`` if the caller has them (:func:`foot_rotations`).
     """
     xp = fast_namespace(meas, ref, params)
+    imu, (f_r, f_l) = sense_c(meas, ref, params, r_ft_on, r_feet)
+    return xp.stack(imu), stack_rows([f_r, f_l])
+
+
+def sense_c(meas, ref, params, r_ft_on, r_feet=None):
+    """:func:`sense` on components: ``((gyro roll, gyro pitch, roll, pitch), (F/T right (5), F/T left (5)))``
+    (Python floats in the NumPy runtime, 0-d arrays under JAX; the same element-wise operations)."""
     cal = params.ft_calibration
     s = ft_scale_factor(cal, params.common.mass, params.common.gravity)
-    w_r, w_l = ft_scaled(xp.stack([meas.ft_r, meas.ft_l]), xp.stack([cal.air_r, cal.air_l]), s, cal.force_clip,
-                         cal.torque_clip)  # both feet in one (2, 6) call
+    fc, tc = cal.force_clip, cal.torque_clip
+    w_r = ft_scaled_c(components(meas.ft_r, 6), components(cal.air_r, 6), s, fc, tc)
+    w_l = ft_scaled_c(components(meas.ft_l, 6), components(cal.air_l, 6), s, fc, tc)
     r_ft = params.thesis.r_ft
     r_rf, r_lf = foot_rotations(ref) if r_feet is None else r_feet
-    f_r = ft_to_robot(w_r, ref.rf_rpy, r_ft_on, r_ft, r_foot=r_rf)
-    f_l = ft_to_robot(w_l, ref.lf_rpy, r_ft_on, r_ft, r_foot=r_lf)
-    ft = xp.stack([f_r[0:5], f_l[0:5]])
-    gr, gp = gyro_roll_pitch(meas.imu_gyro)
-    roll, pitch = imu_roll_pitch(meas.imu_quat)
-    return xp.stack([gr, gp, roll, pitch]), ft
+    f_r = ft_to_robot_c(w_r, r_rf, r_ft_on, r_ft)
+    f_l = ft_to_robot_c(w_l, r_lf, r_ft_on, r_ft)
+    gx, gy = components(meas.imu_gyro, 2)
+    roll, pitch = imu_roll_pitch_c(components(meas.imu_quat, 4))
+    return (-gx, -gy, roll, pitch), (f_r[0:5], f_l[0:5])  # gyro_roll_pitch: the negated x, y rates
 
 
 def foot_rotations(ref):
-    """``(rpy_to_matrix(ref.rf_rpy), rpy_to_matrix(ref.lf_rpy))``, built once per tick for :func:`sense`
-    and :func:`apply_adjustment`."""
-    return rpy_to_matrix(ref.rf_rpy), rpy_to_matrix(ref.lf_rpy)
+    """``(R_rf, R_lf)`` = ``rpy_to_matrix`` of ``ref.rf_rpy``, ``ref.lf_rpy`` as 9 entries each (row-major,
+    :func:`jaxwalk.kinematics.rpy_to_matrix_c`), built once per tick for :func:`sense` and
+    :func:`apply_adjustment` (which take them or (3, 3) matrices)."""
+    return rpy_to_matrix_c(ref.rf_rpy), rpy_to_matrix_c(ref.lf_rpy)
 
 
 def filter_signals(state, imu, ft, params):
     """First-order low-pass filters of every controller input (eq. 4.1-4.3)."""
     xp = fast_namespace(imu, ft, params)
+    imu_f, (ft_r, ft_l) = filter_signals_c(state, components(imu, 4), (components(ft[0], 5), components(ft[1], 5)),
+                                           params)
+    return xp.stack(imu_f), stack_rows([ft_r, ft_l])
+
+
+def lpf_alphas(params):
+    """Eq. (4.3) smoothing factors ``(imu (4), ft (5))`` of the filters, as scalars."""
     bp, dt = params.balance, params.common.dt
-    alpha = lpf_alpha(xp.stack([bp.roll_gyro_cut_off_frequency, bp.pitch_gyro_cut_off_frequency,
-                                bp.roll_angle_cut_off_frequency, bp.pitch_angle_cut_off_frequency,
-                                bp.foot_x_force_cut_off_frequency, bp.foot_y_force_cut_off_frequency,
-                                bp.foot_z_force_cut_off_frequency, bp.foot_roll_torque_cut_off_frequency,
-                                bp.foot_pitch_torque_cut_off_frequency]), dt)  # [imu (4), ft (5)]
-    return lpf(state.imu_f, imu, alpha[0:4]), lpf(state.ft_f, ft, alpha[4:9])
+    imu = tuple([lpf_alpha(f, dt) for f in (bp.roll_gyro_cut_off_frequency, bp.pitch_gyro_cut_off_frequency,
+                                            bp.roll_angle_cut_off_frequency, bp.pitch_angle_cut_off_frequency)])
+    ft = tuple([lpf_alpha(f, dt) for f in (bp.foot_x_force_cut_off_frequency, bp.foot_y_force_cut_off_frequency,
+                                           bp.foot_z_force_cut_off_frequency, bp.foot_roll_torque_cut_off_frequency,
+                                           bp.foot_pitch_torque_cut_off_frequency)])
+    return imu, ft
+
+
+def filter_signals_c(state, imu, ft, params):
+    """:func:`filter_signals` on components (eq. 4.2): ``imu`` 4 scalars, ``ft`` (right 5, left 5) scalars;
+    returns them filtered in the same layout (``state.imu_f``, ``state.ft_f`` hold the previous outputs)."""
+    a_imu, a_ft = lpf_alphas(params)
+    y_imu = components(state.imu_f, 4)
+    y_r, y_l = components(state.ft_f[0], 5), components(state.ft_f[1], 5)
+    imu_f = tuple([lpf(y, x, a) for y, x, a in zip(y_imu, imu, a_imu)])
+    ft_r = tuple([lpf(y, x, a) for y, x, a in zip(y_r, ft[0], a_ft)])
+    ft_l = tuple([lpf(y, x, a) for y, x, a in zip(y_l, ft[1], a_ft)])
+    return imu_f, (ft_r, ft_l)
 
 
 def imu_gains(params):
     xp = fast_namespace(params)
+    p, d = imu_gains_c(params)
+    return xp.stack(p), xp.stack(d)
+
+
+def imu_gains_c(params):
+    """IMU PD gains [gyro roll, gyro pitch, roll, pitch] as two tuples of 4 scalars."""
     bp = params.balance
-    p = xp.stack([bp.foot_roll_gyro_p_gain, bp.foot_pitch_gyro_p_gain, bp.foot_roll_angle_p_gain,
-                  bp.foot_pitch_angle_p_gain])
-    d = xp.stack([bp.foot_roll_gyro_d_gain, bp.foot_pitch_gyro_d_gain, bp.foot_roll_angle_d_gain,
-                  bp.foot_pitch_angle_d_gain])
-    return p, d
+    return ((bp.foot_roll_gyro_p_gain, bp.foot_pitch_gyro_p_gain, bp.foot_roll_angle_p_gain, bp.foot_pitch_angle_p_gain),
+            (bp.foot_roll_gyro_d_gain, bp.foot_pitch_gyro_d_gain, bp.foot_roll_angle_d_gain, bp.foot_pitch_angle_d_gain))
 
 
 def ft_gains(params):
     """F/T PD gains [x, y, z, roll torque, pitch torque]; the pitch torque takes the roll gains
     where ``common.pitch_torque_uses_roll_gains`` = 1 (ROBOTIS ``setBalanceParam`` bug, §5.6)."""
     xp = fast_namespace(params)
+    p, d = ft_gains_c(params)
+    return xp.stack(p), xp.stack(d)
+
+
+def ft_gains_c(params):
+    """:func:`ft_gains` as two tuples of 5 scalars."""
     bp, b = params.balance, params.common.pitch_torque_uses_roll_gains
     pp = b * bp.foot_roll_torque_p_gain + (1.0 - b) * bp.foot_pitch_torque_p_gain
     pd_ = b * bp.foot_roll_torque_d_gain + (1.0 - b) * bp.foot_pitch_torque_d_gain
-    p = xp.stack([bp.foot_x_force_p_gain, bp.foot_y_force_p_gain, bp.foot_z_force_p_gain,
-                  bp.foot_roll_torque_p_gain, pp])
-    d = xp.stack([bp.foot_x_force_d_gain, bp.foot_y_force_d_gain, bp.foot_z_force_d_gain,
-                  bp.foot_roll_torque_d_gain, pd_])
-    return p, d
+    return ((bp.foot_x_force_p_gain, bp.foot_y_force_p_gain, bp.foot_z_force_p_gain, bp.foot_roll_torque_p_gain, pp),
+            (bp.foot_x_force_d_gain, bp.foot_y_force_d_gain, bp.foot_z_force_d_gain, bp.foot_roll_torque_d_gain, pd_))
 
 
 def saturate(cob_adj, rf_adj, lf_adj, sat):
     """Clamp the corrections (Sec. 4.3.1, Table E.9; ROBOTIS §5.3); yaw corrections forced to 0."""
     xp = fast_namespace(cob_adj, rf_adj, sat)
+    return saturate_stacked(xp.stack([cob_adj, rf_adj, lf_adj]), sat)
+
+
+def saturate_stacked(adj, sat):
+    """:func:`saturate` of the stacked corrections ``adj`` (3, ..., 6) [cob, rf, lf]: one clip and one
+    test for the three. Returns ``(cob, rf, lf, hit)``."""
+    xp = fast_namespace(adj, sat)
     z = 0.0 * sat.cob_xyz
-    lim = xp.stack([xp.stack([sat.cob_xyz, sat.cob_xyz, sat.cob_xyz, sat.cob_rp, sat.cob_rp, z]),
-                    xp.stack([sat.foot_xy, sat.foot_xy, sat.foot_z, sat.foot_rp, sat.foot_rp, z]),
-                    xp.stack([sat.foot_xy, sat.foot_xy, sat.foot_z, sat.foot_rp, sat.foot_rp, z])])
-    adj = xp.stack([cob_adj, rf_adj, lf_adj])  # (3, ..., 6): one clip and one test for the three
+    lim = stack_rows([(sat.cob_xyz, sat.cob_xyz, sat.cob_xyz, sat.cob_rp, sat.cob_rp, z),
+                      (sat.foot_xy, sat.foot_xy, sat.foot_z, sat.foot_rp, sat.foot_rp, z),
+                      (sat.foot_xy, sat.foot_xy, sat.foot_z, sat.foot_rp, sat.foot_rp, z)])
     if adj.ndim > 2:  # explicit leading batch axes (static shape)
         lim = lim.reshape((3,) + (1,) * (adj.ndim - 2) + (6,))
     out = xp.clip(adj, -lim, lim)
@@ -173,6 +212,15 @@ def saturate(cob_adj, rf_adj, lf_adj, sat):
 def apply_adjustment(pos, rpy, adj, r_des=None):
     """ROBOTIS ``process()``: ``p + adj[0:3]``, ``R = Rz Ry Rx(adj[3:6]) R_des`` (robot-frame rotation).
 
-    ``r_des``: ``rpy_to_matrix(rpy)`` if the caller has it already."""
-    r = rpy_to_matrix(adj[3:6]) @ (rpy_to_matrix(rpy) if r_des is None else r_des)
-    return pos + adj[0:3], matrix_to_rpy(r)
+    ``r_des``: ``rpy_to_matrix(rpy)`` (a matrix or its 9 entries) if the caller has it already."""
+    xp = fast_namespace(pos, rpy, adj)
+    p, r = apply_adjustment_c(pos, rpy, adj, r_des)
+    return xp.stack(p, axis=-1), xp.stack(r, axis=-1)
+
+
+def apply_adjustment_c(pos, rpy, adj, r_des=None):
+    """:func:`apply_adjustment` on components: ``((x, y, z), (roll, pitch, yaw))`` of the modified pose."""
+    a = components(adj, 6)
+    p = components(pos, 3)
+    r = matmul_c(rpy_to_matrix_c(a[3:6]), rpy_to_matrix_c(rpy) if r_des is None else matrix_components(r_des))
+    return (p[0] + a[0], p[1] + a[1], p[2] + a[2]), matrix_to_rpy_c(r)

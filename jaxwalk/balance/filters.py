@@ -13,6 +13,7 @@ import numpy as np
 from jaxwalk.xp import fast_namespace
 
 TWO_PI = 2.0 * math.pi
+_FLOAT_SCALARS = (float, np.floating)
 
 
 def lpf_alpha(cutoff_hz, dt):
@@ -22,7 +23,7 @@ def lpf_alpha(cutoff_hz, dt):
     ROBOTIS ``BalanceLowPassFilter``).
     """
     xp = fast_namespace(cutoff_hz, dt)
-    fc = xp.asarray(cutoff_hz)
+    fc = cutoff_hz if isinstance(cutoff_hz, _FLOAT_SCALARS) else xp.asarray(cutoff_hz)  # no 0-d array in NumPy
     w = TWO_PI * xp.maximum(fc, 0.0) * dt
     return xp.where(fc > 0.0, w / (1.0 + w), 1.0)
 

@@ -11,11 +11,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from jaxwalk.balance.filters import wsigmoid_cycloid
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
-from jaxwalk.xp import components, fast_namespace, logical_not
+from jaxwalk.xp import as_int32, components, fast_namespace, logical_not, stack_as
 
 # ROBOTIS balancing phases (9 is declared but never assigned)
 DSP_START, DSP_R_TO_L, SSP_L_BALANCING1, SSP_L_BALANCING2, DSP_R_FROM_L = 0, 1, 2, 3, 4
@@ -42,7 +40,7 @@ def robotis_phase(ref):
     t = ref.t
     mid = 0.5 * (ref.ssp_start + ref.ssp_end)
     sub = xp.where(t <= ref.ssp_start, 0, xp.where(t <= ref.ssp_end, xp.where(t <= mid, 1, 2), 3))
-    return xp.int32(xp.where(ref.moving_foot == RIGHT_SWING, 1 + sub,
+    return as_int32(xp.where(ref.moving_foot == RIGHT_SWING, 1 + sub,
                              xp.where(ref.moving_foot == LEFT_SWING, 5 + sub, 0)))
 
 
@@ -62,7 +60,7 @@ def fz_traj_update(traj, phase, ref, dt, m_g):
     p = phase
     is0, is1, is4, is5, is8 = p == 0, p == 1, p == 4, p == 5, p == 8
     is48 = is4 | is8
-    ssp_ph = ~(is0 | is1 | is48 | is5)
+    ssp_ph = logical_not(is0 | is1 | is48 | is5)
     start = xp.where(is0 | ssp_ph, t1, xp.where(is48, ref.ssp_end, start))
     end = xp.where(is0 | ssp_ph, t1, xp.where(is1 | is5, ref.ssp_start, xp.where(is48, nxt_end, end)))
     target = xp.where(is0, dsp, xp.where(is1, ssp, xp.where(is5, 0.0, xp.where(is48, nxt_target, target))))
@@ -105,7 +103,7 @@ def thesis_phase(ref, raising_duration, landing_duration):
     land_start = xp.maximum(ref.ssp_end - landing_duration, mid)
     sub = xp.where(t <= ref.ssp_start, 0, xp.where(t <= raise_end, 1, xp.where(t <= mid, 2, xp.where(
         t <= land_start, 3, xp.where(t <= ref.ssp_end, 4, 5)))))
-    return xp.int32(xp.where(ref.moving_foot == RIGHT_SWING, 1 + sub,
+    return as_int32(xp.where(ref.moving_foot == RIGHT_SWING, 1 + sub,
                              xp.where(ref.moving_foot == LEFT_SWING, 7 + sub, STANDING_PH)))
 
 
@@ -123,7 +121,7 @@ def landing_init(xp, dtype):
                         n_landings=xp.zeros((), dtype=xp.int32))
 
 
-_TRUE, _FALSE = np.True_, np.False_  # NumPy bool scalars: cheap `&`/`|` with other NumPy bools
+_TRUE, _FALSE = True, False  # Python bools, as the runtime's other bool scalars (jaxwalk.xp.components)
 
 
 def landing_update(ls: LandingState, fz, ref, phase, landing_threshold, swinging_threshold, ramp_time):
@@ -162,10 +160,10 @@ def landing_update(ls: LandingState, fz, ref, phase, landing_threshold, swinging
         event = ((status == EARLY_LANDING) | (status == LATE_LANDING)) & not_(landed)
         out.append((detect, status, lifted & not_(event), xp.where(event, t, t_imp), event))
     (d0, s0, l0, t0, e0), (d1, s1, l1, t1, e1) = out
-    detect = xp.asarray(xp.stack([d0, d1], axis=-1), dtype=bool)
-    status = xp.asarray(xp.stack([s0, s1], axis=-1), dtype=xp.int32)
-    lifted = xp.asarray(xp.stack([l0, l1], axis=-1), dtype=bool)
-    t_impact = xp.asarray(xp.stack([t0, t1], axis=-1), dtype=ls.t_impact.dtype)
-    event = xp.asarray(xp.stack([e0, e1], axis=-1), dtype=bool)
-    n = ls.n_landings + (xp.asarray(e0, dtype=xp.int32) + xp.asarray(e1, dtype=xp.int32))
-    return LandingState(detect, status, lifted, t_impact, n.astype(xp.int32)), event
+    detect = stack_as([d0, d1], bool)
+    status = stack_as([s0, s1], xp.int32)
+    lifted = stack_as([l0, l1], bool)
+    t_impact = stack_as([t0, t1], ls.t_impact.dtype)
+    event = stack_as([e0, e1], bool)
+    n = ls.n_landings + (xp.where(e0, 1, 0) + xp.where(e1, 1, 0))
+    return LandingState(detect, status, lifted, t_impact, as_int32(n)), event

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxwalk.kinematics import rpy_to_matrix
-from jaxwalk.xp import component, components, entry, fast_namespace
+from jaxwalk.kinematics import matrix_components, rpy_to_matrix
+from jaxwalk.xp import component, components, fast_namespace
 
 RX_PI = np.diag([1.0, -1.0, -1.0])  # foot frame -> F/T frame (*_foot_ft_link, rpy (pi, 0, 0))
 _RX_PI_DIAG = np.diag(RX_PI).copy()
@@ -33,9 +33,14 @@ def ft_scale_factor(cal, mass, gravity):
 def ft_scaled(raw, air, scale, force_clip, torque_clip):
     """``W_scaled = alpha (W_raw - W_air)`` (eq. 6.3), then the walking module's |F|, |T| clip."""
     xp = fast_namespace(raw, air, scale)
-    w = scale * (raw - air)
-    lim = xp.stack([force_clip, force_clip, force_clip, torque_clip, torque_clip, torque_clip])
-    return xp.clip(w, -lim, lim)
+    return xp.stack(ft_scaled_c(components(raw, 6), components(air, 6), scale, force_clip, torque_clip), axis=-1)
+
+
+def ft_scaled_c(raw, air, scale, force_clip, torque_clip):
+    """:func:`ft_scaled` on the 6 components of one wrench (tuples of scalars in, a tuple out)."""
+    xp = fast_namespace(raw, air, scale)
+    fc, tc = force_clip, torque_clip
+    return tuple([xp.clip(scale * (r - a), -lim, lim) for r, a, lim in zip(raw, air, (fc, fc, fc, tc, tc, tc))])
 
 
 def ft_to_robot(scaled, foot_rpy, r_ft_on, r_ft, r_foot=None):
@@ -47,14 +52,21 @@ def ft_to_robot(scaled, foot_rpy, r_ft_on, r_ft, r_foot=None):
     """
     xp = fast_namespace(scaled, foot_rpy, r_ft_on)
     r_foot = rpy_to_matrix(foot_rpy) if r_foot is None else r_foot
-    r = r_foot * xp.asarray(_RX_PI_DIAG, dtype=r_foot.dtype)  # r_foot @ RX_PI: columns times diag(RX_PI)
-    ft = scaled.reshape(2, 3) @ xp.swapaxes(r, -1, -2)  # rows [R F_s, R tau_s] (one product)
-    fx, fy, fz = components(ft[0], 3)
-    ex, ey, ez = entry(r_foot, 0, 2), entry(r_foot, 1, 2), entry(r_foot, 2, 2)  # R_foot e_z
+    return xp.stack(ft_to_robot_c(components(scaled, 6), r_foot, r_ft_on, r_ft))
+
+
+def ft_to_robot_c(scaled, r_foot, r_ft_on, r_ft):
+    """:func:`ft_to_robot` on components: the 6 scaled sensor-frame components in, ``(F, tau)`` 6 out.
+    ``r_foot``: a (3, 3) matrix or its 9 entries (:func:`jaxwalk.kinematics.matrix_components`)."""
+    s0, s1, s2, s3, s4, s5 = scaled
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = matrix_components(r_foot)
+    # R_foot RX_PI v = R_foot (diag(RX_PI) v): the exact sign flips on the components, then R times them
+    f1, f2, t1, t2 = -s1, -s2, -s4, -s5
+    fx, fy, fz = m00 * s0 + m01 * f1 + m02 * f2, m10 * s0 + m11 * f1 + m12 * f2, m20 * s0 + m21 * f1 + m22 * f2
+    tx, ty, tz = m00 * s3 + m01 * t1 + m02 * t2, m10 * s3 + m11 * t1 + m12 * t2, m20 * s3 + m21 * t1 + m22 * t2
+    ex, ey, ez = m02, m12, m22  # R_foot e_z
     k = r_ft_on * r_ft  # lever = r_ft R_foot e_z; + r_ft_on * (lever x F) on the torque
-    z = 0.0 * fx
-    return ft.reshape(6) + xp.stack([z, z, z, k * (ey * fz - ez * fy), k * (ez * fx - ex * fz),
-                                     k * (ex * fy - ey * fx)])
+    return (fx, fy, fz, tx + k * (ey * fz - ez * fy), ty + k * (ez * fx - ex * fz), tz + k * (ex * fy - ey * fx))
 
 
 def quat_to_matrix(q):
@@ -75,12 +87,17 @@ def imu_roll_pitch(quat):
     as ROBOTIS (§5.2). ROBOTIS pre-multiplies by Rx(pi) because the MicroStrain driver reports a
     z-down reference; our quaternion is z-up, so that factor is not applied here.
     """
-    xp = fast_namespace(quat)
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return imu_roll_pitch_c((quat[0], quat[1], quat[2], quat[3]))
+
+
+def imu_roll_pitch_c(quat):
+    """:func:`imu_roll_pitch` on the 4 components ``(w, x, y, z)`` of the quaternion."""
+    w, x, y, z = quat
+    xp = fast_namespace(w, x, y, z)
     # third row of quat_to_matrix(q) @ RZ_PI = diag(-1, -1, 1): [-R20, -R21, R22]
     m20, m21, m22 = -(2 * (x * z - w * y)), -(2 * (y * z + w * x)), 1 - 2 * (x * x + y * y)
     roll = xp.arctan2(m21, m22)
-    pitch = xp.arctan2(-m20, xp.sqrt(m21 ** 2 + m22 ** 2))
+    pitch = xp.arctan2(-m20, xp.sqrt(m21 * m21 + m22 * m22))  # not **: a Python float ** raises on overflow
     return roll, pitch
 
 

@@ -19,15 +19,15 @@ Per tick (thesis Sec. 4.1, eq. 4.1-4.11):
 
 from __future__ import annotations
 
-from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment, filter_signals, foot_rotations,
-                                  ft_gains, imu_gains, saturate, sense, with_poses)
+from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment, filter_signals_c, foot_rotations,
+                                  ft_gains_c, imu_gains_c, saturate_stacked, sense_c, with_poses)
 from jaxwalk.balance.filters import pd, via_point_profile
 from jaxwalk.balance.phases import fz_traj_update, robotis_desired_forces, robotis_phase
 from jaxwalk.balance.safety import safety_update
 from jaxwalk.kinematics import rpy_to_matrix
 from jaxwalk.params import DEG
 from jaxwalk.types import STANDING
-from jaxwalk.xp import fast_namespace
+from jaxwalk.xp import components, entry, fast_namespace, stack_rows
 
 
 def balance_offset_feedforward(phase, ref, bo):
@@ -45,14 +45,17 @@ def balance_offset_feedforward(phase, ref, bo):
 
 
 def imu_corrections(state, imu_f, des_roll, des_pitch, params):
-    """Gyro and angle loops (eq. 4.4-4.5): returns ``(d_roll, d_pitch, errors (4,))``."""
+    """Gyro and angle loops (eq. 4.4-4.5): returns ``(d_roll, d_pitch, errors (4,))``.
+
+    ``imu_f``: the filtered [gyro roll, gyro pitch, roll, pitch], (4,) or 4 components."""
     xp = fast_namespace(imu_f, des_roll, params)
-    e = xp.stack([0.0 - imu_f[0], 0.0 - imu_f[1], des_roll - imu_f[2], des_pitch - imu_f[3]])
-    p, d = imu_gains(params)
-    out = pd(e, state.imu_e, p, d)
+    f0, f1, f2, f3 = components(imu_f, 4)
+    e = (0.0 - f0, 0.0 - f1, des_roll - f2, des_pitch - f3)
+    p, d = imu_gains_c(params)
+    out = [pd(ei, ep, pi, di) for ei, ep, pi, di in zip(e, components(state.imu_e, 4), p, d)]
     d_roll = -0.1 * out[0] - 1.0 * out[2]
     d_pitch = -0.1 * out[1] - 1.0 * out[3]
-    return d_roll, d_pitch, e
+    return d_roll, d_pitch, xp.stack(e)
 
 
 def step(state: BalanceState, ref, meas, params):
@@ -65,11 +68,12 @@ def step(state: BalanceState, ref, meas, params):
     f_des = robotis_desired_forces(phase, traj, ref, c.mass, c.gravity)
 
     rot_feet = foot_rotations(ref)
-    imu, ft = sense(meas, ref, params, 0.0, rot_feet)
-    imu_f, ft_f = filter_signals(state, imu, ft, params)
+    imu, ft = sense_c(meas, ref, params, 0.0, rot_feet)
+    imu_c, ft_c = filter_signals_c(state, imu, ft, params)  # components (scalars in NumPy)
+    imu_f, ft_f = xp.stack(imu_c), stack_rows(ft_c)
 
     ff_roll, ff_pitch = balance_offset_feedforward(phase, ref, params.balance_offset)
-    d_roll, d_pitch, e_imu = imu_corrections(state, imu_f, ref.cob_rpy[0] + ff_roll, ref.cob_rpy[1] + ff_pitch, params)
+    d_roll, d_pitch, e_imu = imu_corrections(state, imu_c, ref.cob_rpy[0] + ff_roll, ref.cob_rpy[1] + ff_pitch, params)
 
     # eq. (4.6)-(4.9): z of the feet's xy offsets from their midpoint, rotated by R_adj
     r_adj = rpy_to_matrix(xp.stack([d_roll, d_pitch, 0.0 * d_roll]))
@@ -78,25 +82,29 @@ def step(state: BalanceState, ref, meas, params):
     z_rot_r = (r_adj @ ((ref.rf_pos - mid) * keep_xy))[2]
     z_rot_l = (r_adj @ ((ref.lf_pos - mid) * keep_xy))[2]
 
-    zero2 = xp.zeros((2, 2), dtype=f_des.dtype)
-    target = xp.concatenate([f_des, zero2], axis=1)  # [Fx, Fy, Fz, Tx=0, Ty=0]
-    e_ft = target - ft_f
-    p_ft, d_ft = ft_gains(params)
-    out = pd(e_ft, state.ft_e, p_ft, d_ft)
+    # F/T PDs per element on components: target [Fx, Fy, Fz, Tx=0, Ty=0]
+    p_ft, d_ft = ft_gains_c(params)
+    e_ft, out = [], []
+    for i in (0, 1):
+        fx, fy, fz = entry(f_des, i, 0), entry(f_des, i, 1), entry(f_des, i, 2)
+        e = tuple([tg - f for tg, f in zip((fx, fy, fz, 0.0, 0.0), ft_c[i])])
+        e_ft.append(e)
+        out.append([pd(ei, ep, pj, dj) for ei, ep, pj, dj in zip(e, components(state.ft_e[i], 5), p_ft, d_ft)])
+    e_ft = stack_rows(e_ft)
     zero = 0.0 * d_roll
-    rf_adj = xp.stack([0.001 * out[0, 0], 0.001 * out[0, 1], z_rot_r + 0.001 * out[0, 2],
-                       d_roll + out[0, 3], d_pitch + out[0, 4], zero])
-    lf_adj = xp.stack([0.001 * out[1, 0], 0.001 * out[1, 1], z_rot_l + 0.001 * out[1, 2],
-                       d_roll + out[1, 3], d_pitch + out[1, 4], zero])
     bp = params.balance
-    cob_adj = xp.stack([bp.cob_x_offset_m + zero, bp.cob_y_offset_m + zero, zero, zero, zero, zero])
-    cob_adj, rf_adj, lf_adj, hit = saturate(cob_adj, rf_adj, lf_adj, params.saturation)
+    adj = stack_rows([(bp.cob_x_offset_m + zero, bp.cob_y_offset_m + zero, zero, zero, zero, zero),
+                      (0.001 * out[0][0], 0.001 * out[0][1], z_rot_r + 0.001 * out[0][2], d_roll + out[0][3],
+                       d_pitch + out[0][4], zero),
+                      (0.001 * out[1][0], 0.001 * out[1][1], z_rot_l + 0.001 * out[1][2], d_roll + out[1][3],
+                       d_pitch + out[1][4], zero)])
+    cob_adj, rf_adj, lf_adj, hit = saturate_stacked(adj, params.saturation)
 
     rf_pos, rf_rpy = apply_adjustment(ref.rf_pos, ref.rf_rpy, rf_adj, rot_feet[0])
     lf_pos, lf_rpy = apply_adjustment(ref.lf_pos, ref.lf_rpy, lf_adj, rot_feet[1])
     poses = xp.stack([ref.cob_pos + cob_adj[0:3], ref.cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy])
 
-    sf, fall, comm, stop = safety_update(state.safety, meas, imu_f[2], imu_f[3], params.safety, c.dt)
+    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2], imu_c[3], params.safety, c.dt)
     poses = xp.where(stop, state.last_poses, poses)
 
     new = state._replace(imu_f=imu_f, ft_f=ft_f, imu_e=e_imu, ft_e=e_ft, fz_traj=traj, safety=sf,

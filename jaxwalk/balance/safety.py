@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from jaxwalk.xp import components, fast_namespace
+from jaxwalk.xp import components, fast_namespace, stack_as
 
 
 class SafetyState(NamedTuple):
@@ -43,7 +43,7 @@ def safety_update(s: SafetyState, meas, roll, pitch, sp, dt):
     same = (xp.all(imu == s.imu_prev), xp.all(eq_ft[0:6]), xp.all(eq_ft[6:12]))
     prev = components(s.frozen_ticks, 3)  # per sensor on scalars (cheap in NumPy)
     ticks_i = [xp.where(same[i], prev[i] + 1, 0) for i in range(3)]
-    ticks = xp.asarray(xp.stack(ticks_i), dtype=xp.int32)
+    ticks = stack_as(ticks_i, xp.int32, axis=0)
     lim = sp.freeze_time - 1e-9
     comm = (sp.freeze_time > 0.0) & ((ticks_i[0] * dt >= lim) | (ticks_i[1] * dt >= lim) | (ticks_i[2] * dt >= lim))
     fall = fall_detected(roll, pitch, sp.fall_angle)

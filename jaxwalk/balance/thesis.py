@@ -22,17 +22,17 @@ from __future__ import annotations
 
 import math
 
-from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment, filter_signals, foot_rotations,
-                                  ft_gains, saturate, sense, with_poses)
+from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment_c, filter_signals_c, foot_rotations,
+                                  ft_gains_c, saturate_stacked, sense_c, with_poses)
 from jaxwalk.balance.filters import min_jerk, pd
 from jaxwalk.balance.phases import (DSP_L_TO_MID, DSP_R_TO_MID, EARLY_LANDING, LATE_LANDING, fz_traj_update,
                                     landing_update, robotis_desired_forces, robotis_phase, thesis_phase)
 from jaxwalk.balance.robotis import imu_corrections
 from jaxwalk.balance.safety import safety_update
-from jaxwalk.balance.zmp_estimation import estimate_zmp
-from jaxwalk.kinematics import rpy_to_matrix
+from jaxwalk.balance.zmp_estimation import estimate_zmp_c
+from jaxwalk.kinematics import matrix_components, rpy_to_matrix_c
 from jaxwalk.types import STANDING
-from jaxwalk.xp import component, components, entry, fast_namespace, logical_not
+from jaxwalk.xp import component, components, entry, fast_namespace, logical_not, stack_as, stack_rows
 
 
 def imu_foot_offsets(r_adj, rf_pos, lf_pos, xy_weight):
@@ -40,7 +40,7 @@ def imu_foot_offsets(r_adj, rf_pos, lf_pos, xy_weight):
     xp = fast_namespace(r_adj, rf_pos, xy_weight)
     # written out on scalars (cheap in NumPy): full = R p_mid - p_mid, z_only = (R [px, py, 0])_z
     px, py, pz = components(0.5 * (rf_pos - lf_pos), 3)
-    m00, m01, m02, m10, m11, m12, m20, m21, m22 = components(r_adj.reshape(r_adj.shape[:-2] + (9,)), 9)
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = matrix_components(r_adj)  # a matrix or its 9 entries
     z_only = m20 * px + m21 * py
     w, w0 = xy_weight, 1.0 - xy_weight
     d_r = xp.stack([w * (m00 * px + m01 * py + m02 * pz - px) + w0 * (0.0 * z_only),
@@ -69,9 +69,10 @@ def step(state: BalanceState, ref, meas, params):
     f_nom = robotis_desired_forces(rphase, traj, ref, c.mass, c.gravity)
 
     rot_feet = foot_rotations(ref)
-    imu, ft = sense(meas, ref, params, th.use_r_ft, rot_feet)
-    imu_f, ft_f = filter_signals(state, imu, ft, params)
-    fz = ft_f[:, 2]
+    imu, ft = sense_c(meas, ref, params, th.use_r_ft, rot_feet)
+    imu_c, (ftc_r, ftc_l) = filter_signals_c(state, imu, ft, params)  # components (scalars in NumPy)
+    imu_f, ft_f = xp.stack(imu_c), stack_rows([ftc_r, ftc_l])
+    fz = (ftc_r[2], ftc_l[2])
 
     # ---- landing detector / statuses (Sec. 4.2.1)
     ls, event = landing_update(state.landing, fz, ref, phase, th.landing_threshold, th.swinging_threshold,
@@ -79,7 +80,7 @@ def step(state: BalanceState, ref, meas, params):
     # ---- per foot, on scalars ([..., i]: NumPy scalars in the runtime, ~10x cheaper than (2,) arrays)
     # desired Fz reset at the impact + sinusoidal ramp back to the nominal trajectory; landing offset
     # and impact reducer (eq. 4.18)
-    fz_i, fnom_i, ev_i = components(fz, 2), components(f_nom[:, 2], 2), components(event, 2)
+    fz_i, fnom_i, ev_i = fz, (entry(f_nom, 0, 2), entry(f_nom, 1, 2)), components(event, 2)
     st_i, timp_i = components(ls.status, 2), components(ls.t_impact, 2)
     fimp_p, fnimp_p, zl_p = (components(a, 2) for a in (state.f_impact, state.fnom_impact, state.z_land_rel))
     z_r, z_l = component(ref.rf_pos, 2), component(ref.lf_pos, 2)
@@ -110,20 +111,22 @@ def step(state: BalanceState, ref, meas, params):
     imp_z = xp.stack([imp_r, imp_l])
 
     # ---- IMU control (eq. 4.12-4.13), always active
-    d_roll, d_pitch, e_imu = imu_corrections(state, imu_f, ref.cob_rpy[0], ref.cob_rpy[1], params)
-    r_adj = rpy_to_matrix(xp.stack([d_roll, d_pitch, 0.0 * d_roll]))
+    d_roll, d_pitch, e_imu = imu_corrections(state, imu_c, ref.cob_rpy[0], ref.cob_rpy[1], params)
+    r_adj = rpy_to_matrix_c((d_roll, d_pitch, 0.0 * d_roll))
     d_imu_r, d_imu_l = imu_foot_offsets(r_adj, ref.rf_pos, ref.lf_pos, th.imu_xy_correction)
 
     # ---- torque PDs (terrain adaptation), desired torque 0
-    zero2 = xp.zeros((2, 3), dtype=ft_f.dtype)
-    e_ft = xp.concatenate([zero2, -ft_f[:, 3:5]], axis=1)
-    p_ft, d_ft = ft_gains(params)
-    out_t = pd(e_ft, state.ft_e, p_ft, d_ft)[:, 3:5]
+    p_ft, d_ft = ft_gains_c(params)
+    e_t = ((-ftc_r[3], -ftc_r[4]), (-ftc_l[3], -ftc_l[4]))
+    out_t = [[pd(e[j], entry(state.ft_e, i, 3 + j), p_ft[3 + j], d_ft[3 + j]) for j in (0, 1)]
+             for i, e in enumerate(e_t)]
+    e_ft = stack_rows([(0.0, 0.0, 0.0) + e_t[0], (0.0, 0.0, 0.0) + e_t[1]])  # force errors: loops removed
 
     # ---- DSP force-difference PD (eq. 4.15-4.17)
     entering = (phase != state.phase_prev) & ((phase == DSP_L_TO_MID) | (phase == DSP_R_TO_MID))
     activate = logical_not(state.dsp_active) & (ev_i[0] | ev_i[1] | entering)
-    both = ls.detect[0] & ls.detect[1]
+    det_r, det_l = components(ls.detect, 2)
+    both = det_r & det_l
     deactivate = state.dsp_active & state.dsp_both & logical_not(both)
     dsp_active = (state.dsp_active | activate) & logical_not(deactivate)
     dsp_both = dsp_active & (state.dsp_both | both)
@@ -145,37 +148,37 @@ def step(state: BalanceState, ref, meas, params):
         residual = z0 * (1.0 - min_jerk((t - t0) / th.z_return_time))
         ret.append((z0, t0, xp.where(active_i[i], live_i[i], 0.0) + residual))
     live = xp.stack(live_i)
-    active = xp.asarray(xp.stack(active_i), dtype=bool)
+    active = stack_as(list(active_i), bool, axis=0)
     ret_z0 = xp.stack([r[0] for r in ret])
-    ret_t0 = xp.asarray(xp.stack([r[1] for r in ret]), dtype=state.ret_t0.dtype)
+    ret_t0 = stack_as([r[1] for r in ret], state.ret_t0.dtype, axis=0)
     vert = [r[2] for r in ret]
 
     # ---- ZMP estimation (Sec. 4.2.5) and ZMP control on the CoB (Sec. 4.2.6)
-    force = ft_f[:, 0:3]
-    torque = xp.concatenate([ft_f[:, 3:5], xp.zeros((2, 1), dtype=ft_f.dtype)], axis=1)
-    r_feet = xp.stack([ref.rf_pos, ref.lf_pos])
-    p_est, zmp_ok = estimate_zmp(force, torque, r_feet, ref.vs_normal, ls.detect)
-    zmp_est = xp.where(zmp_ok, p_est, state.zmp_est)
-    e_zmp = xp.where(zmp_ok, ref.zmp_model - p_est[0:2], state.zmp_e)
-    d_cob = th.zmp_p * e_zmp + th.zmp_d * (e_zmp - state.zmp_e) / dt
+    p_c, zmp_ok = estimate_zmp_c(ftc_r[0:3], ftc_r[3:5], ftc_l[0:3], ftc_l[3:5], components(ref.rf_pos, 3),
+                                 components(ref.lf_pos, 3), ref.vs_normal, det_r, det_l)
+    zmp_est = xp.where(zmp_ok, xp.stack(p_c), state.zmp_est)
+    zm, ze_p = components(ref.zmp_model, 2), components(state.zmp_e, 2)
+    e_zmp = [xp.where(zmp_ok, zm[i] - p_c[i], ze_p[i]) for i in (0, 1)]
+    d_cob = [th.zmp_p * e + th.zmp_d * (e - ep) / dt for e, ep in zip(e_zmp, ze_p)]
+    e_zmp = xp.stack(e_zmp)
 
     # ---- sum (eq. 4.19), saturation, poses
     zero = 0.0 * d_roll
-    rf_adj = xp.stack([d_imu_r[0], d_imu_r[1], d_imu_r[2] + 0.5 * vert[2] + vert[0],
-                       d_roll + out_t[0, 0], d_pitch + out_t[0, 1], zero])
-    lf_adj = xp.stack([d_imu_l[0], d_imu_l[1], d_imu_l[2] - 0.5 * vert[2] + vert[1],
-                       d_roll + out_t[1, 0], d_pitch + out_t[1, 1], zero])
+    dr0, dr1, dr2 = components(d_imu_r, 3)
+    dl0, dl1, dl2 = components(d_imu_l, 3)
     bp = params.balance
-    cob_adj = xp.stack([bp.cob_x_offset_m + d_cob[0], bp.cob_y_offset_m + d_cob[1], zero,
-                        th.cob_roll_offset + zero, th.cob_pitch_offset + zero, zero])
-    cob_adj, rf_adj, lf_adj, hit = saturate(cob_adj, rf_adj, lf_adj, params.saturation)
-    cob_pos, cob_rpy = apply_adjustment(ref.cob_pos, ref.cob_rpy, cob_adj)
-    rf_pos, rf_rpy = apply_adjustment(ref.rf_pos, ref.rf_rpy, rf_adj, rot_feet[0])
-    lf_pos, lf_rpy = apply_adjustment(ref.lf_pos, ref.lf_rpy, lf_adj, rot_feet[1])
-    poses = xp.stack([cob_pos, cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy])
+    adj = stack_rows([(bp.cob_x_offset_m + d_cob[0], bp.cob_y_offset_m + d_cob[1], zero,
+                       th.cob_roll_offset + zero, th.cob_pitch_offset + zero, zero),
+                      (dr0, dr1, dr2 + 0.5 * vert[2] + vert[0], d_roll + out_t[0][0], d_pitch + out_t[0][1], zero),
+                      (dl0, dl1, dl2 - 0.5 * vert[2] + vert[1], d_roll + out_t[1][0], d_pitch + out_t[1][1], zero)])
+    cob_adj, rf_adj, lf_adj, hit = saturate_stacked(adj, params.saturation)
+    cob_pos, cob_rpy = apply_adjustment_c(ref.cob_pos, ref.cob_rpy, cob_adj)
+    rf_pos, rf_rpy = apply_adjustment_c(ref.rf_pos, ref.rf_rpy, rf_adj, rot_feet[0])
+    lf_pos, lf_rpy = apply_adjustment_c(ref.lf_pos, ref.lf_rpy, lf_adj, rot_feet[1])
+    poses = stack_rows([cob_pos, cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy])
 
     # ---- safety (Sec. 4.3.2-4.3.3): a stop holds the last command
-    sf, fall, comm, stop = safety_update(state.safety, meas, imu_f[2], imu_f[3], params.safety, dt)
+    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2], imu_c[3], params.safety, dt)
     poses = xp.where(stop, state.last_poses, poses)
 
     f_des = xp.concatenate([xp.zeros((2, 2), dtype=f_nom.dtype), fz_des[:, None]], axis=1)

@@ -119,7 +119,7 @@ def zmp_dsp(f_r, t_r, f_l, t_l, r_rf, r_lf, normal, c0=0.0):
 
 def estimate_zmp_c(f_r, t_r, f_l, t_l, r_r, r_l, normal, on_r, on_l, c0=0.0):
     """:func:`estimate_zmp` on components (``f_*``, ``r_*``: 3 scalars or arrays; ``t_*``: at least the
-    x, y torques), for callers that hold them already. Returns ``(p (..., 3), ok)``."""
+    x, y torques), for callers that hold them already. Returns ``((px, py, pz), ok)``."""
     xp = fast_namespace(f_r, f_l, normal, on_r)
     k, nnorm = _normal_c(normal, xp)
     d = _dsp_c(f_r, t_r, f_l, t_l, r_r, r_l, k, nnorm, c0, xp)
@@ -128,7 +128,7 @@ def estimate_zmp_c(f_r, t_r, f_l, t_l, r_r, r_l, normal, on_r, on_l, c0=0.0):
     both = on_r & on_l
     only_r = on_r & logical_not(on_l)
     only_l = on_l & logical_not(on_r)
-    p = xp.stack([xp.where(both, d[i], xp.where(only_r, pr[i], pl[i])) for i in (0, 1, 2)], axis=-1)
+    p = tuple([xp.where(both, d[i], xp.where(only_r, pr[i], pl[i])) for i in (0, 1, 2)])
     ok = xp.where(both, d[3], xp.where(only_r, pr[3], only_l & pl[3]))
     return p, ok
 
@@ -139,6 +139,8 @@ def estimate_zmp(force, torque, r_feet, normal, on_ground, c0=0.0):
 
     ``force``, ``torque``, ``r_feet``: (2, 3) [right, left]; ``on_ground``: (2,) bool.
     """
-    return estimate_zmp_c(components(force[0], 3), components(torque[0], 2), components(force[1], 3),
-                          components(torque[1], 2), components(r_feet[0], 3), components(r_feet[1], 3), normal,
-                          on_ground[0], on_ground[1], c0)
+    xp = fast_namespace(force, torque, r_feet, normal, on_ground)
+    p, ok = estimate_zmp_c(components(force[0], 3), components(torque[0], 2), components(force[1], 3),
+                           components(torque[1], 2), components(r_feet[0], 3), components(r_feet[1], 3), normal,
+                           on_ground[0], on_ground[1], c0)
+    return xp.stack(p, axis=-1), ok

@@ -34,6 +34,7 @@ from jaxwalk.gait.generator import GaitConfig, to_robot_frame
 from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.params import Params, as_arrays, validate
 from jaxwalk.types import GaitReference, Measurements
+from jaxwalk.xp import python_scalars
 
 N_JOINTS = 12
 
@@ -55,14 +56,18 @@ class Status(NamedTuple):
 
 
 def _scalar_leaves(params: Params) -> Params:
-    """0-d parameter leaves as NumPy float64 scalars: the same values, but arithmetic on a NumPy
-    scalar costs ~0.1 us against ~1 us on a 0-d array, and the controller does ~200 per tick."""
-    return Params(*[g._replace(**{f: np.float64(v) for f, v in zip(g._fields, g) if np.ndim(v) == 0})
+    """0-d parameter leaves as Python floats: the same float64 values, the scalar type of the
+    controller's components (:func:`jaxwalk.xp.components`). Arithmetic on a 0-d array costs ~1 us,
+    on a NumPy scalar ~0.07 us, on two Python floats ~0.03 us, and a Python float times a NumPy
+    scalar ~0.08 us; the controller does ~1000 per tick. (Python floats raise on a division by
+    zero: every parameter divisor has a positive lower bound in :func:`jaxwalk.params.validate`.)"""
+    return Params(*[g._replace(**{f: float(v) for f, v in zip(g._fields, g) if np.ndim(v) == 0})
                     for g in params])
 
 
 def _split_ticks(ref: GaitReference) -> list:
-    """Per-tick GaitReference list (float scalars where the field is a scalar)."""
+    """Per-tick GaitReference list (Python floats, ints and bools where the field is a scalar: the
+    scalar kinds of the controller's components, :func:`jaxwalk.xp.components`)."""
     n = len(ref.t)
     cols = []
     for f in ref:
@@ -71,7 +76,7 @@ def _split_ticks(ref: GaitReference) -> list:
             continue
         a = np.asarray(f)
         if a.ndim == 1:
-            cols.append(list(a.astype(np.float64)) if a.dtype.kind == "f" else list(a))
+            cols.append(a.astype(np.float64).tolist() if a.dtype.kind == "f" else a.tolist())
         else:
             cols.append([np.ascontiguousarray(a[k]) for k in range(n)])
     return [GaitReference(*row) for row in zip(*cols)]
@@ -135,10 +140,11 @@ class Runtime:
         vals = []
         for name, n in self._READINGS:
             v = getattr(meas, name)
-            if np.shape(v) != (n,):
+            if (v.shape if type(v) is np.ndarray else np.shape(v)) != (n,):
                 return f"sensor reading {name} has shape {np.shape(v)}, expected ({n},)"
             vals.append(v)
-        if not np.isfinite(np.concatenate(vals)).all():  # one test for all readings; then find the culprit
+        x = np.concatenate(vals)
+        if np.count_nonzero(np.isfinite(x)) != x.size:  # one test for all readings; then find the culprit
             for (name, _), v in zip(self._READINGS, vals):
                 if not np.all(np.isfinite(v)):
                     return f"sensor reading {name} is not finite: {v}"
@@ -178,7 +184,8 @@ class Runtime:
         ref = self.refs[k]
         meas = meas._replace(t=t)
         if self._state is None:
-            self._state = init_state(self.params, ref, meas, q0=self._q0)
+            # 0-d state leaves as Python scalars, as the parameters (_scalar_leaves)
+            self._state = python_scalars(init_state(self.params, ref, meas, q0=self._q0))
         self._state, q, diag = control_tick(self._state, ref, meas, self.params, self.kind)
         self._q_hold = q
         if bool(diag.stopped):
