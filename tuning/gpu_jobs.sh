@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Run several tuning jobs side by side on one GPU (each job's batch is too small to fill an H100/H200,
+# so two share the card well), resuming each from RUNS/<job>/ when a checkpoint is there.
+#   bash tuning/gpu_jobs.sh OUT_DIR LIMIT_S JOB [JOB ...]      (JOB = name in tuning/jobs/)
+# Each job: OUT_DIR/<job>/ (the run directory) and OUT_DIR/<job>.log; stops after LIMIT_S seconds
+# (timeout), which `--resume` later picks up at the last completed generation.
+set -u
+out=$1; limit=$2; shift 2
+export XLA_PYTHON_CLIENT_PREALLOCATE=false   # several processes on one card
+pids=()
+for job in "$@"; do
+  mkdir -p "$out/$job"
+  [ -f "runs/$job/checkpoint.npz" ] && cp -r "runs/$job/." "$out/$job/"
+  ( /usr/bin/time -f "$job wall %e s" timeout "$limit" python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
+      --out "$out/$job" --resume --progress plain > "$out/$job.log" 2>&1; echo "$job exit $?" >> "$out/$job.log" ) &
+  pids+=($!)
+done
+wait "${pids[@]}"
+for job in "$@"; do echo "=== $job"; grep -v -i warp "$out/$job.log" | tail -n 25; done
