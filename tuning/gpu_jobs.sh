@@ -11,8 +11,9 @@ pids=()
 for job in "$@"; do
   mkdir -p "$out/$job"
   [ -f "runs/$job/checkpoint.npz" ] && cp -r "runs/$job/." "$out/$job/"
-  ( /usr/bin/time -f "$job wall %e s" timeout "$limit" python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
-      --out "$out/$job" --resume --progress plain > "$out/$job.log" 2>&1; echo "$job exit $?" >> "$out/$job.log" ) &
+  ( t0=$SECONDS; timeout "$limit" python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
+      --out "$out/$job" --resume --progress plain > "$out/$job.log" 2>&1
+    echo "$job exit $? wall $((SECONDS - t0)) s" >> "$out/$job.log" ) &
   pids+=($!)
 done
 wait "${pids[@]}"
