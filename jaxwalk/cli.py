@@ -187,6 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--evaluator", default="sim", choices=("sim", "analytic"),
                    help="sim: closed-loop MJX (jaxwalk.sim.evaluate); analytic: cheap stand-in to debug a job")
     p.add_argument("--progress", default="auto", choices=("auto", "rich", "plain", "none"))
+    p.add_argument("--max-wall", type=float, default=None, metavar="S",
+                   help="wall-clock budget [s]: stop the generations in time for the held-out comparison")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("replay", help="render a tuning run's deferred replay (made where rerun-sdk was missing)")
     p.add_argument("run_dir", metavar="DIR", help="the tuning run's --out directory")

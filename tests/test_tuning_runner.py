@@ -369,3 +369,43 @@ def test_replay_is_deferred_without_rerun_and_rendered_later(tmp_path, monkeypat
     assert list(RUN.render_replay(out)["mismatch"]) == ["worst"]
     with pytest.raises(RUN.ResumeError, match="replay_request.json does not exist"):
         RUN.render_replay(tmp_path / "nothing")
+
+
+def test_max_wall_stops_in_time_for_the_heldout_comparison(tmp_path, capsys, monkeypatch):
+    """With a wall-clock budget the runner stops before a generation that, with the held-out
+    comparison, would not fit; it still writes the held-out report, says why, and --resume later
+    continues the generations to the planned end with the same result as an uninterrupted run."""
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec  # replay deferred: no simulation in this test
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
+    job = make_job(gens=8, pop=4)
+    space = SearchSpace.from_job(job)
+    base = EV.analytic_evaluator(space)
+    now = [0.0]
+
+    def slow(params, scenarios, key, differentiable=False):  # 10 "seconds" per device call
+        now[0] += 10.0 * -(-int(np.shape(params.common.mass)[0] * scenarios.n_rollouts) // (4 * 5))
+        return base(params, scenarios, key)
+
+    clock = lambda: now[0]  # noqa: E731
+    calls = RUN._heldout_calls(job)  # 7 candidates x 2 x 3 held-out rollouts in chunks of 4 x 5
+    assert calls == -(-7 * 6 // 20) == 3
+    out = tmp_path / "run"
+    res = RUN.run(job, out, evaluator=slow, progress="none", max_wall=70.0, clock=clock)
+    # after g generations (10 s each), one more + 3 held-out calls (+10 % margin) = 41 s must fit
+    # into 70 s: 20 + 41 fits, 30 + 41 does not, so it stops after 3 and ends at 30 + 30 s
+    assert res.generations_done == 3 and res.report is not None
+    assert now[0] == 60.0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["budget"]["generations_done"] == 3 and rep["budget"]["generations_planned"] == 8
+    assert "max_wall 70" in rep["budget"]["reason"]
+    assert rep["evaluations"] == {"candidates": 12, "rollouts": 60, "wall_s": 30.0}
+    resumed = RUN.run(job, out, evaluator=slow, resume=True, progress="none", clock=clock)
+    ref = RUN.run(job, tmp_path / "ref", evaluator=base, progress="none")
+    _same_result(resumed, ref)
+    assert json.loads((out / "report.json").read_text())["budget"]["reason"] is None
+    from jaxwalk import cli
+
+    assert cli.main(["tune", "x.toml", "--out", str(tmp_path / "o"), "--max-wall", "-5"]) == 2
+    assert "--max-wall -5.0 must be a positive number" in capsys.readouterr().err

@@ -2,8 +2,9 @@
 # Run several tuning jobs side by side on one GPU (each job's batch is too small to fill an H100/H200,
 # so two share the card well), resuming each from RUNS/<job>/ when a checkpoint is there.
 #   bash tuning/gpu_jobs.sh OUT_DIR LIMIT_S JOB [JOB ...]      (JOB = name in tuning/jobs/)
-# Each job: OUT_DIR/<job>/ (the run directory) and OUT_DIR/<job>.log; stops after LIMIT_S seconds
-# (timeout), which `--resume` later picks up at the last completed generation.
+# Each job: OUT_DIR/<job>/ (the run directory) and OUT_DIR/<job>.log. `--max-wall LIMIT_S` stops the
+# generations in time for the held-out comparison (report.json says so); `timeout` (+40 s) is the hard
+# stop; `--resume` later continues at the last completed generation.
 set -u
 out=$1; limit=$2; shift 2
 export XLA_PYTHON_CLIENT_PREALLOCATE=false   # several processes on one card
@@ -11,8 +12,8 @@ pids=()
 for job in "$@"; do
   mkdir -p "$out/$job"
   [ -f "runs/$job/checkpoint.npz" ] && cp -r "runs/$job/." "$out/$job/"
-  ( t0=$SECONDS; timeout "$limit" python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
-      --out "$out/$job" --resume --progress plain > "$out/$job.log" 2>&1
+  ( t0=$SECONDS; timeout $((limit + 40)) python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
+      --out "$out/$job" --resume --max-wall "$limit" --progress plain > "$out/$job.log" 2>&1
     echo "$job exit $? wall $((SECONDS - t0)) s" >> "$out/$job.log" ) &
   pids+=($!)
 done

@@ -23,6 +23,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
+import math
 import os
 import sys
 import tempfile
@@ -322,14 +323,28 @@ def _generation_record(job, g, fit, gen_best, best, space, opt, state, wall) -> 
 
 
 # ------------------------------------------------------------------------------------------ run
+def _heldout_calls(job: Job) -> int:
+    """Device calls of the held-out comparison, in units of one generation's batch (the sim
+    evaluator runs it in chunks of population x rollouts)."""
+    per_gen = (1 if job.optimizer.kind == "gradient" else job.optimizer.population) * job.scenarios.n_rollouts
+    n = (2 + len(job.heldout.baselines)) * job.scenarios.with_rollouts(job.heldout.rollouts).n_rollouts
+    return -(-n // per_gen)
+
+
 def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool = False,
-        stop_after: Optional[int] = None, progress: str = "auto", heldout: bool = True) -> RunResult:
+        stop_after: Optional[int] = None, progress: str = "auto", heldout: bool = True,
+        max_wall: Optional[float] = None, clock: Callable[[], float] = time.perf_counter) -> RunResult:
     """Run (or resume) a tuning job; see the module docstring.
 
     ``evaluator``: the evaluation function (contract in :mod:`tuning.evaluators`); default
     :func:`tuning.evaluators.sim_evaluator` (job). ``stop_after``: stop once that many generations
     are complete, without the held-out evaluation (what a kill leaves behind; resume later).
     ``progress``: ``"auto"`` (rich bar on a terminal, else plain lines), ``"rich"``, ``"plain"``, ``"none"``.
+    ``max_wall``: wall-clock budget [s] of this call, generations and held-out comparison together.
+    Before each generation the runner predicts the time of one more generation plus the held-out
+    comparison (from the last generation's wall time, without the first one's compilation); when
+    that would not fit it stops, evaluates the best so far on the held-out rollouts as usual and
+    says so in ``report.json["budget"]`` (a later ``--resume`` continues the generations).
     """
     import jax
 
@@ -372,9 +387,19 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     total = job.optimizer.generations
     end = total if stop_after is None else min(total, int(stop_after))
     bar = _Progress(progress, total, start, f"tune {job.name}")
+    t_call, gen_walls, budget_stop = clock(), [], None
     try:
         for g in range(start, end):
-            t0 = time.perf_counter()
+            if max_wall is not None and gen_walls:
+                typ = gen_walls[-1] if len(gen_walls) == 1 else float(np.median(gen_walls[1:]))
+                need = typ * (1 + _heldout_calls(job)) + 0.1 * typ
+                if clock() - t_call + need > max_wall:
+                    budget_stop = {"reason": f"max_wall {max_wall:g} s: one more generation plus the held-out "
+                                             f"comparison would take ~{need:.0f} s with {clock() - t_call:.0f} s used",
+                                   "generations_planned": total, "generations_done": g}
+                    print(f"stopping after generation {g}/{total}: {budget_stop['reason']}", flush=True)
+                    break
+            t0 = clock()
             key = generation_key(job.seed, g)
             if job.optimizer.kind == "gradient":
                 fit, unit, extra = _gradient_generation(job, space, opt, state, evaluator, key, g)
@@ -394,7 +419,8 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
             if fit.valid[gb] and (best["generation"] < 0 or OBJ.better(fit.keys[gb], best["key"])):
                 best = {"unit": np.asarray(X[gb], np.float64), "key": fit.keys[gb].copy(), "generation": g,
                         "score": float(fit.score[gb]), "terms": _term_dict(job, fit.terms[gb])}
-            rec = _generation_record(job, g, fit, gb, best, space, opt, state, time.perf_counter() - t0)
+            gen_walls.append(clock() - t0)
+            rec = _generation_record(job, g, fit, gb, best, space, opt, state, gen_walls[-1])
             rec.update(extra)
             _append_log(log_path, rec)
             history.append(rec)
@@ -404,15 +430,15 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
             bar.update(rec)
     finally:
         bar.close()
-    done = max(start, end)
+    done = max(start, end) if budget_stop is None else budget_stop["generations_done"]
     if best["generation"] < 0:
         print("warning: no valid candidate in any generation (every fitness failed/non-finite); "
               "the best is the start point", flush=True)
     res = RunResult(job, out, done, best["unit"], space.as_dict(space.to_values(best["unit"])), best["key"],
                     best["generation"], history, state, None)
-    if done < total or not heldout:
+    if (done < total and budget_stop is None) or not heldout or done == 0:
         return res
-    report = _finish(job, space, opt, state, evaluator, res, out)
+    report = _finish(job, space, opt, state, evaluator, res, out, budget=budget_stop)
     return res._replace(report=report)
 
 
@@ -450,7 +476,7 @@ def _gradient_generation(job, space, opt, state, evaluator, key, g):
     return fit, theta, extra
 
 
-def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path) -> dict:
+def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget: Optional[dict] = None) -> dict:
     """Held-out comparison, report.json, printed table, export and replay hook."""
     import jax
 
@@ -488,6 +514,11 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path) -> dic
     report = {
         "job": job.name, "fingerprint": job.fingerprint(), "controller": job.controller, "preset": job.preset,
         "optimizer": job.optimizer.kind, "generations": res.generations_done,
+        "budget": budget or {"reason": None, "generations_planned": job.optimizer.generations,
+                             "generations_done": res.generations_done},
+        "evaluations": {"candidates": int(sum(r["n_candidates"] for r in res.history)),
+                        "rollouts": int(sum(r["n_candidates"] for r in res.history)) * job.scenarios.n_rollouts,
+                        "wall_s": float(sum(r["wall_s"] for r in res.history))},
         "best": {"generation": res.best_generation, "values": res.best_values,
                  "train_key": [float(x) for x in res.best_key]},
         "heldout": {"seed": h.seed, "rollouts_per_scenario": h.rollouts, "n_rollouts": scen_h.n_rollouts,
@@ -551,11 +582,15 @@ def main_tune(args) -> int:
     from tuning import evaluators as EV
     from tuning.job import JobError, load
 
+    max_wall = getattr(args, "max_wall", None)
+    if max_wall is not None and not (math.isfinite(max_wall) and max_wall > 0):
+        print(f"jaxwalk tune: --max-wall {max_wall} must be a positive number of seconds", file=sys.stderr)
+        return 2
     try:
         job = load(args.job)
         space = SearchSpace.from_job(job)
         evaluator = EV.make(args.evaluator, job, space)
-        run(job, args.out, evaluator=evaluator, resume=args.resume, progress=args.progress)
+        run(job, args.out, evaluator=evaluator, resume=args.resume, progress=args.progress, max_wall=max_wall)
     except (JobError, ResumeError, NotImplementedError, GradientError, GradientCheckError) as e:
         print(f"jaxwalk tune: {e}", file=sys.stderr)
         return 2
