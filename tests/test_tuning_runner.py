@@ -367,6 +367,12 @@ def test_replay_is_deferred_without_rerun_and_rendered_later(tmp_path, monkeypat
     assert float(seen["params"].balance.foot_roll_gyro_p_gain) == pytest.approx(
         res.best_values["balance.foot_roll_gyro_p_gain"], rel=1e-6)
     assert list(RUN.render_replay(out)["mismatch"]) == ["worst"]
+    # without the request file, report.json + job.json name the same rollouts, key and mix
+    first = dict(seen)
+    (out / "replay" / "replay_request.json").unlink()
+    assert list(RUN.render_replay(out)["mismatch"]) == ["worst"]
+    assert seen["rollouts"] == first["rollouts"] and seen["scenarios"] == first["scenarios"]
+    np.testing.assert_array_equal(seen["key"], first["key"])
     with pytest.raises(RUN.ResumeError, match="replay_request.json does not exist"):
         RUN.render_replay(tmp_path / "nothing")
 

@@ -533,7 +533,8 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
 
 
 def render_replay(run_dir) -> dict:
-    """``jaxwalk replay DIR``: write ``DIR/replay/replay.rrd`` from a deferred ``replay_request.json``.
+    """``jaxwalk replay DIR``: write ``DIR/replay/replay.rrd`` from a deferred ``replay_request.json``
+    (or, without it, from ``report.json`` and ``job.json``, which name the same rollouts).
 
     Re-simulates the requested held-out rollouts of the exported tuned gains (``DIR/export``) on
     this machine and writes the recording. The rollouts are the same worlds (every random draw
@@ -546,10 +547,18 @@ def render_replay(run_dir) -> dict:
 
     run_dir = Path(run_dir)
     req_path = run_dir / "replay" / "replay_request.json"
-    if not req_path.exists():
-        raise ResumeError(f"{req_path} does not exist: nothing to render (was the run finished, and its replay "
-                          "deferred?)")
-    req = json.loads(req_path.read_text())
+    if req_path.exists():
+        req = json.loads(req_path.read_text())
+    elif (run_dir / "report.json").exists() and (run_dir / "job.json").exists():
+        # the request restated from the report (the picks, the held-out mix) and the job (robot)
+        rep, jd = json.loads((run_dir / "report.json").read_text()), json.loads((run_dir / "job.json").read_text())
+        picks = rep["replay"]["picks"]
+        req = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
+               "key": np.asarray(generation_key(rep["heldout"]["seed"], 0, HELDOUT_STREAM)).tolist(),
+               "scenarios": rep["heldout"]["scenarios"], "controller": rep["controller"], "robot": jd["robot"]}
+    else:
+        raise ResumeError(f"{req_path} does not exist and {run_dir} holds no report.json + job.json: nothing to "
+                          "render (was the run finished?)")
     params = EX.load_params(run_dir / "export")
     entries = tuple(SC.ScenarioEntry(**{k: v for k, v in e.items() if k in SC.ScenarioEntry._fields})
                     for e in req["scenarios"])
