@@ -148,12 +148,10 @@ def matmul_c(a, b):
 
 
 def matmul_tn_c(a, b):
-    """``A^T B`` on the 9 entries of each."""
+    """``A^T B`` on the 9 entries of each: :func:`matmul_c` of the transposed entries (the same
+    products and sums, term for term)."""
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
-    return (a00 * b00 + a10 * b10 + a20 * b20, a00 * b01 + a10 * b11 + a20 * b21, a00 * b02 + a10 * b12 + a20 * b22,
-            a01 * b00 + a11 * b10 + a21 * b20, a01 * b01 + a11 * b11 + a21 * b21, a01 * b02 + a11 * b12 + a21 * b22,
-            a02 * b00 + a12 * b10 + a22 * b20, a02 * b01 + a12 * b11 + a22 * b21, a02 * b02 + a12 * b12 + a22 * b22)
+    return matmul_c((a00, a10, a20, a01, a11, a21, a02, a12, a22), b)
 
 
 def matvec_t_c(a, v):

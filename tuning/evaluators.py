@@ -54,9 +54,7 @@ def sim_evaluator(job: Job) -> Callable:
         raise NotImplementedError(f"jaxwalk.sim has no evaluate(): the tuning runner needs {SIM_CONTRACT}. "
                                   "Use --evaluator analytic to exercise the tuning pipeline meanwhile.")
 
-    # one generation's batch; the held-out comparison runs in calls of that size and reuses its program
-    per_gen = 1 if job.optimizer.kind == "gradient" else job.optimizer.population
-    chunk = per_gen * job.scenarios.n_rollouts
+    chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
     def evaluate(params, scenarios, key, differentiable: bool = False):
         if differentiable:

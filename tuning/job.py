@@ -128,6 +128,13 @@ class Job:
         d["scenarios"] = [e._asdict() for e in self.scenarios.entries]
         return d
 
+    @property
+    def generation_batch(self) -> int:
+        """Rollouts of one generation: candidates (1 in gradient mode) x the mix's rollouts. The sim
+        evaluator runs every batch, the held-out comparison too, in device calls of this size."""
+        per_gen = 1 if self.optimizer.kind == "gradient" else self.optimizer.population
+        return per_gen * self.scenarios.n_rollouts
+
     def fingerprint(self) -> str:
         """sha256 of the canonical JSON of the job (a checkpoint only resumes the same job)."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()

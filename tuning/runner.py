@@ -248,6 +248,12 @@ def export_best(job: Job, params: JP.Params, space: SearchSpace, out_dir: Path, 
     return {"method": "plain YAML fallback (jaxwalk.export unavailable)", "files": [str(out_dir / "params.yaml")]}
 
 
+def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: str) -> dict:
+    """What a replay needs: the picked held-out rollouts, the worlds' key, the mix (described)."""
+    return {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
+            "key": np.asarray(key).tolist(), "scenarios": scenarios, "controller": controller, "robot": robot}
+
+
 def _optional(module: str, name: str):
     try:
         mod = importlib.import_module(module)
@@ -271,9 +277,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    request = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
-               "key": np.asarray(key).tolist(), "scenarios": SC.describe(scenarios),
-               "controller": job.controller, "robot": job.robot}
+    request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot)
     if importlib.util.find_spec("rerun") is None:
         # a GPU box without rerun-sdk (its wheel is ~170 MB): skip the logged re-run here (a second
         # compilation) and leave the request; `jaxwalk replay DIR` renders it where rerun is installed
@@ -324,11 +328,10 @@ def _generation_record(job, g, fit, gen_best, best, space, opt, state, wall) -> 
 
 # ------------------------------------------------------------------------------------------ run
 def _heldout_calls(job: Job) -> int:
-    """Device calls of the held-out comparison, in units of one generation's batch (the sim
-    evaluator runs it in chunks of population x rollouts)."""
-    per_gen = (1 if job.optimizer.kind == "gradient" else job.optimizer.population) * job.scenarios.n_rollouts
+    """Device calls of the held-out comparison (the sim evaluator runs it in chunks of
+    :attr:`Job.generation_batch`)."""
     n = (2 + len(job.heldout.baselines)) * job.scenarios.with_rollouts(job.heldout.rollouts).n_rollouts
-    return -(-n // per_gen)
+    return -(-n // job.generation_batch)
 
 
 def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool = False,
@@ -511,13 +514,13 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
     tuned = space.params_export(res.best_unit)
     export_info = export_best(job, tuned, space, out / "export", held_out_score=float(fit.score[0]))
     replay_info = replay_rollouts(job, tuned, scen_h, key_h, picks, out / "replay")
+    n_cand = int(sum(r["n_candidates"] for r in res.history))
     report = {
         "job": job.name, "fingerprint": job.fingerprint(), "controller": job.controller, "preset": job.preset,
         "optimizer": job.optimizer.kind, "generations": res.generations_done,
         "budget": budget or {"reason": None, "generations_planned": job.optimizer.generations,
                              "generations_done": res.generations_done},
-        "evaluations": {"candidates": int(sum(r["n_candidates"] for r in res.history)),
-                        "rollouts": int(sum(r["n_candidates"] for r in res.history)) * job.scenarios.n_rollouts,
+        "evaluations": {"candidates": n_cand, "rollouts": n_cand * job.scenarios.n_rollouts,
                         "wall_s": float(sum(r["wall_s"] for r in res.history))},
         "best": {"generation": res.best_generation, "values": res.best_values,
                  "train_key": [float(x) for x in res.best_key]},
@@ -552,10 +555,8 @@ def render_replay(run_dir) -> dict:
     elif (run_dir / "report.json").exists() and (run_dir / "job.json").exists():
         # the request restated from the report (the picks, the held-out mix) and the job (robot)
         rep, jd = json.loads((run_dir / "report.json").read_text()), json.loads((run_dir / "job.json").read_text())
-        picks = rep["replay"]["picks"]
-        req = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
-               "key": np.asarray(generation_key(rep["heldout"]["seed"], 0, HELDOUT_STREAM)).tolist(),
-               "scenarios": rep["heldout"]["scenarios"], "controller": rep["controller"], "robot": jd["robot"]}
+        req = _replay_request(rep["replay"]["picks"], generation_key(rep["heldout"]["seed"], 0, HELDOUT_STREAM),
+                              rep["heldout"]["scenarios"], rep["controller"], jd["robot"])
     else:
         raise ResumeError(f"{req_path} does not exist and {run_dir} holds no report.json + job.json: nothing to "
                           "render (was the run finished?)")
