@@ -4,11 +4,18 @@ Standing 6 s, no faults, MJX on the CPU: one batch of gain sets per controller (
 each a variant of the preset with one loop switched off. Prints, per gain set, the standard
 deviation of the right sole's normal force (a robot standing still: ~10 N; rocking from foot to
 foot: > 100 N), the time the servos spend at their peak torque and the peak-to-peak CoB
-correction of the ZMP PD (y). Finding (README "Results"): the F/T torque PDs at the thor-mang /
-Table E.7 values (P 0.0015 rad/(N m), per-cycle D 0.0002) and the thesis ZMP PD (0.05) each keep
-a ~0.5 Hz foot-to-foot rocking going; with both off the robot stands still.
+correction of the ZMP PD (y) and the rocking frequency. Finding (README "Results"): the F/T
+torque PDs at the thor-mang / Table E.7 values (P 0.0015 rad/(N m), per-cycle D 0.0002) chatter
+at 14-62 Hz (up to the 62.5 Hz Nyquist rate of the 8 ms loop) and the thesis ZMP PD (0.05) sways
+the robot at 1.5-4 Hz; with both off the robot stands still.
 
-    PYTHONPATH=. python experiments/rocking_study.py [--json OUT]
+Part 2 (``--stiffness``): is it the loop gain? Sweeps the F/T torque P gain (robotis BC, OPC
+otherwise) and the thesis ZMP P gain (torque PDs off) over three ankle servo stiffnesses
+(``kp_scale`` 1, 0.5, 0.25 on an_p/an_r, kv scaled by sqrt(kp_scale) to stay critically damped):
+if the loop's own gain against the servo drives the rocking, its onset gain rises as kp falls
+(as 1/kp for the servo alone; slower with other compliance in series). Measured: it rises for both.
+
+    PYTHONPATH=. python experiments/rocking_study.py [--json OUT] [--stiffness]
 """
 
 from __future__ import annotations
@@ -43,12 +50,95 @@ def variants(controller: str):
                                                      balance__foot_pitch_torque_p_gain=0.0006))}
 
 
+def _stand(controller: str, params_list, kp_scales, seconds: float):
+    """Stand ``seconds`` with no faults: rollout i uses params_list[i] and ankle kp_scales[i]."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxwalk import sim
+    from jaxwalk.robot import LEG_JOINTS
+
+    ankles = [i for i, nm in enumerate(LEG_JOINTS) if "_an_" in nm]
+    n = len(params_list)
+    model, mx = sim._model("johnny5")
+    scen, _, _ = sim.make_scenarios("stand", "none", n, 0, model)
+    me = scen.world.model
+    ks = jnp.ones((n, 12)).at[:, jnp.array(ankles)].set(jnp.asarray(kp_scales, jnp.float32)[:, None])
+    scen = scen._replace(world=scen.world._replace(model=me._replace(kp_scale=ks, kv_scale=jnp.sqrt(ks))))
+    cfg = sim.SimConfig(controller=controller, gait=sim.controller_gait(controller),
+                        n_ticks=int(round(seconds / sim.DT)), log=True)
+    pb = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]), *params_list)
+    keys = jax.random.split(jax.random.PRNGKey(1), n)
+    out, log = sim.batched_rollout(cfg, mx)(*sim.shard((pb, scen, keys), n))
+    return jax.device_get(out), jax.device_get(log)
+
+
+def _rocking(log, i):
+    """(Fz_R std [N], dominant frequency [Hz]: the peak of the Fz_R spectrum above 0.2 Hz; 0 when still)."""
+    alive = np.asarray(log.alive[i], bool)
+    f = np.asarray(log.grf[i])[alive, 0]
+    f = f[len(f) // 3:]  # skip the settling
+    spec = np.abs(np.fft.rfft((f - f.mean()) * np.hanning(len(f))))
+    hz = np.fft.rfftfreq(len(f), 0.008)
+    band = hz > 0.2
+    return float(f.std()), float(hz[band][np.argmax(spec[band])]) if f.std() > 50 else 0.0
+
+
+def stiffness_sweep(seconds: float):
+    from jaxwalk import params as JP
+
+    def with_(p, grp, **kw):
+        return p._replace(**{grp: getattr(p, grp)._replace(**kw)})
+
+    scales = (1.0, 0.5, 0.25)
+    rows = []
+    tp = (0.0, 0.0003, 0.0006, 0.0009, 0.0012, 0.0015, 0.002, 0.003)
+    base = JP.default_params("robotis")
+    plist, kl, lab = [], [], []
+    for s in scales:
+        for g in tp:
+            plist.append(with_(base, "balance", foot_roll_torque_p_gain=g, foot_pitch_torque_p_gain=g))
+            kl.append(s), lab.append(("robotis", "torque P [rad/(N m)]", g, s))
+    th = JP.default_params("thesis")
+    th = with_(th, "balance", foot_roll_torque_p_gain=0.0, foot_pitch_torque_p_gain=0.0,
+               foot_roll_torque_d_gain=0.0, foot_pitch_torque_d_gain=0.0)
+    zp = (0.0, 0.01, 0.02, 0.035, 0.05)
+    plist2, kl2, lab2 = [], [], []
+    for s in scales:
+        for g in zp:
+            plist2.append(with_(th, "thesis", zmp_p=g))
+            kl2.append(s), lab2.append(("thesis", "ZMP P", g, s))
+    for ctrl, pl, kk, lb in (("robotis", plist, kl, lab), ("thesis", plist2, kl2, lab2)):
+        out, log = _stand(ctrl, pl, kk, seconds)
+        for i, (c, what, g, s) in enumerate(lb):
+            std, hz = _rocking(log, i)
+            rows.append(dict(controller=c, gain=what, value=g, ankle_kp_scale=s, grf_r_std_N=std, freq_hz=hz,
+                             time_at_torque_limit_s=float(out.time_at_torque_limit[i]), success=bool(out.success[i])))
+    print(f"standing {seconds:g} s, no faults: right-sole Fz std [N] (rocking frequency [Hz]) per ankle kp scale")
+    for c, what in (("robotis", "torque P [rad/(N m)]"), ("thesis", "ZMP P")):
+        print(f"{c} BC, {what:22}" + "".join(f"{f'kp x{s:g}':>16}" for s in scales))
+        vals = sorted({r["value"] for r in rows if r["controller"] == c})
+        for v in vals:
+            cells = [next(r for r in rows if r["controller"] == c and r["value"] == v and r["ankle_kp_scale"] == s)
+                     for s in scales]
+            print(f"{'':12}{v:22.4g}" + "".join(f"{r['grf_r_std_N']:9.0f} ({r['freq_hz']:4.2f})" for r in cells))
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--json", metavar="OUT")
+    ap.add_argument("--stiffness", action="store_true", help="part 2: onset gains vs ankle servo stiffness")
     args = ap.parse_args()
     import jax
+
+    if args.stiffness:
+        rows = stiffness_sweep(args.seconds)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(rows, f, indent=2)
+        return 0
 
     from jaxwalk import sim
 
@@ -64,15 +154,15 @@ def main() -> int:
             grf = np.asarray(log.grf[i])[alive]
             cy = np.asarray(log.diag.cob_adj[i])[alive][:, 1]
             rows.append({"controller": controller, "gains": name, "success": bool(out.success[i]),
-                         "grf_r_std_N": float(grf[:, 0].std()), "grf_r_range_N": [float(grf[:, 0].min()), float(grf[:, 0].max())],
+                         "grf_r_std_N": float(grf[:, 0].std()), "freq_hz": _rocking(log, i)[1], "grf_r_range_N": [float(grf[:, 0].min()), float(grf[:, 0].max())],
                          "time_at_torque_limit_s": float(out.time_at_torque_limit[i]),
                          "cob_adj_y_p2p_m": float(np.ptp(cy))})
     print(f"standing {args.seconds:g} s, no faults, MJX ({info['devices'][0]})")
-    print(f"{'controller':9} {'gains':28} {'Fz_R std[N]':>11} {'Fz_R min..max[N]':>17} {'t@peak[s]':>9} {'ZMP-PD y p2p[mm]':>16}")
+    print(f"{'controller':9} {'gains':28} {'Fz_R std[N]':>11} {'Fz_R min..max[N]':>17} {'t@peak[s]':>9} {'ZMP-PD y p2p[mm]':>16} {'rocking[Hz]':>11}")
     for r in rows:
         lo, hi = r["grf_r_range_N"]
         print(f"{r['controller']:9} {r['gains']:28} {r['grf_r_std_N']:11.1f} {lo:8.0f}..{hi:<8.0f} "
-              f"{r['time_at_torque_limit_s']:9.2f} {1e3 * r['cob_adj_y_p2p_m']:16.1f}")
+              f"{r['time_at_torque_limit_s']:9.2f} {1e3 * r['cob_adj_y_p2p_m']:16.1f} {r['freq_hz']:11.2f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=2)
