@@ -15,7 +15,14 @@ otherwise) and the thesis ZMP P gain (torque PDs off) over three ankle servo sti
 if the loop's own gain against the servo drives the rocking, its onset gain rises as kp falls
 (as 1/kp for the servo alone; slower with other compliance in series). Measured: it rises for both.
 
-    PYTHONPATH=. python experiments/rocking_study.py [--json OUT] [--stiffness]
+Part 3 (``--walk``): the ROBOTIS BC with the OPC gains turns THORMANG3 by 1.4-3 deg of yaw over
+``default_gait`` without any fault, its sign and size changing with float rounding (the same
+rollout in batches of 1, 4 and 5 reached +3.1, -1.4 and +2.6 deg); with the torque PDs off, or
+with 4x softer ankles, it turns by <= 0.4 deg. The torque PD at 0.0006, just below its chatter
+onset on the stiff ankle, vibrates the soles and they slip in yaw; the heading error then shows
+as a sideways drift of the CoB.
+
+    PYTHONPATH=. python experiments/rocking_study.py [--json OUT] [--stiffness | --walk]
 """
 
 from __future__ import annotations
@@ -50,8 +57,9 @@ def variants(controller: str):
                                                      balance__foot_pitch_torque_p_gain=0.0006))}
 
 
-def _stand(controller: str, params_list, kp_scales, seconds: float):
-    """Stand ``seconds`` with no faults: rollout i uses params_list[i] and ankle kp_scales[i]."""
+def _stand(controller: str, params_list, kp_scales, seconds, scenario: str = "stand"):
+    """Run ``scenario`` (``seconds`` or, for None, the whole plan) with no faults: rollout i uses
+    params_list[i] and ankle kp_scales[i]."""
     import jax
     import jax.numpy as jnp
 
@@ -61,12 +69,12 @@ def _stand(controller: str, params_list, kp_scales, seconds: float):
     ankles = [i for i, nm in enumerate(LEG_JOINTS) if "_an_" in nm]
     n = len(params_list)
     model, mx = sim._model("johnny5")
-    scen, _, _ = sim.make_scenarios("stand", "none", n, 0, model)
+    scen, plan_ticks, _ = sim.make_scenarios(scenario, "none", n, 0, model)
     me = scen.world.model
     ks = jnp.ones((n, 12)).at[:, jnp.array(ankles)].set(jnp.asarray(kp_scales, jnp.float32)[:, None])
     scen = scen._replace(world=scen.world._replace(model=me._replace(kp_scale=ks, kv_scale=jnp.sqrt(ks))))
     cfg = sim.SimConfig(controller=controller, gait=sim.controller_gait(controller),
-                        n_ticks=int(round(seconds / sim.DT)), log=True)
+                        n_ticks=plan_ticks if seconds is None else int(round(seconds / sim.DT)), log=True)
     pb = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]), *params_list)
     keys = jax.random.split(jax.random.PRNGKey(1), n)
     out, log = sim.batched_rollout(cfg, mx)(*sim.shard((pb, scen, keys), n))
@@ -125,16 +133,42 @@ def stiffness_sweep(seconds: float):
     return rows
 
 
+def walk_yaw():
+    """Part 3: the yaw creep of the ROBOTIS BC while walking (default_gait, no faults)."""
+    from jaxwalk import params as JP
+
+    opc = JP.default_params("robotis")
+    tq0 = opc._replace(balance=opc.balance._replace(foot_roll_torque_p_gain=0.0, foot_pitch_torque_p_gain=0.0))
+    vs = [("OPC", opc, 1.0), ("OPC, torque PDs off", tq0, 1.0), ("OPC, ankle kp x0.25", opc, 0.25),
+          ("zero gains", JP.default_params("zero"), 1.0)]
+    out, log = _stand("robotis", [v[1] for v in vs], [v[2] for v in vs], None, "default_gait")
+    rows = []
+    print("default_gait, robotis BC, no faults: pelvis yaw and the CoB's end point")
+    print(f"{'gains':24} {'success':>7} {'max|yaw|[deg]':>13} {'end yaw[deg]':>12} {'end CoB x, y [m]':>17} {'Fz_R std standing[N]':>20}")
+    for i, (name, _, s) in enumerate(vs):
+        q = np.asarray(log.qpos[i])[np.asarray(log.alive[i], bool)]
+        w, x, y, z = q[:, 3:7].T
+        yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+        cob = np.asarray(log.cob[i])[np.asarray(log.alive[i], bool)]
+        fz = float(np.asarray(log.grf[i])[:180, 0].std())  # the 1.5 s stand before the first step
+        rows.append(dict(gains=name, ankle_kp_scale=s, success=bool(out.success[i]), max_abs_yaw_deg=float(np.abs(yaw).max()),
+                         end_yaw_deg=float(yaw[-1]), end_cob=[float(cob[-1, 0]), float(cob[-1, 1])], fz_r_std_standing_N=fz))
+        print(f"{name:24} {str(rows[-1]['success']):>7} {np.abs(yaw).max():13.2f} {yaw[-1]:12.2f} "
+              f"{cob[-1, 0]:8.3f} {cob[-1, 1]:+8.3f} {fz:20.0f}")
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--json", metavar="OUT")
     ap.add_argument("--stiffness", action="store_true", help="part 2: onset gains vs ankle servo stiffness")
+    ap.add_argument("--walk", action="store_true", help="part 3: yaw creep of the ROBOTIS BC on default_gait")
     args = ap.parse_args()
     import jax
 
-    if args.stiffness:
-        rows = stiffness_sweep(args.seconds)
+    if args.stiffness or args.walk:
+        rows = stiffness_sweep(args.seconds) if args.stiffness else walk_yaw()
         if args.json:
             with open(args.json, "w") as f:
                 json.dump(rows, f, indent=2)
