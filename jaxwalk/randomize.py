@@ -24,7 +24,10 @@ joint calibration offsets; Sec. 2: terrain known to the centimetre range):
   ``c`` drives the true joint to ``c - o``: ``actuator_biasprm[0] = -kp o`` in the position servo
   ``tau = kp (c - o - q) - kv qdot``.
 * servo stiffness/damping (``gainprm[0]``, ``biasprm[1:3]``) and torque limits
-  (``actuator_forcerange``) scale per joint; sole, floor and terrain share the sampled friction
+  (``actuator_forcerange``) scale per joint; ``ModelSpec.ankle_kp_scale`` (off by default) gives
+  the four ankle servos their own, wider stiffness range, with their damping scaled by the square
+  root so a critically damped servo stays critically damped (the ankle stiffness is the least
+  known servo parameter: ``experiments/rocking_study.py --stiffness``); sole, floor and terrain share the sampled friction
   (MuJoCo combines geom frictions with max, so all contact geoms are set).
 * terrain: the plan sees :class:`~jaxwalk.terrain.TerrainParams`; physics gets it perturbed by
   ``TerrainError`` (per-box heights +-2 cm, x shift +-1 cm).
@@ -48,6 +51,8 @@ Range = Tuple[float, float]
 MAX_PUSHES = 2
 PELVIS_BODY = 1  # body id of pelvis_link (the free-joint body)
 N_LEG_JOINTS = 12
+ANKLE_JOINTS = (4, 5, 10, 11)  # r/l an_p, an_r in jaxwalk.kinematics.LEG_JOINTS order
+ANKLE_KP_SCALE_MAX = 4.0
 CONTACT_GEOM_PREFIXES = ("floor", "terrain_", "r_sole_", "l_sole_")
 
 
@@ -129,6 +134,10 @@ class ModelSpec(NamedTuple):
     kv_scale: Range = (0.8, 1.2)
     torque_scale: Range = (0.8, 1.1)
     friction: Range = (0.6, 1.2)
+    # ankle (an_p, an_r) stiffness factor in place of kp_scale, kv x sqrt of it; None: kp_scale.
+    # The Gazebo-derived 8000-10000 N m/rad rocks under Table E.7's torque gains, which the real
+    # robot ran: its ankle is likely <= 1/4 as stiff (README, rocking finding).
+    ankle_kp_scale: Optional[Range] = None
 
 
 class TerrainSpec(NamedTuple):
@@ -202,7 +211,7 @@ def check_spec(spec: WorldSpec) -> None:
     def walk(obj, prefix):
         for name, v in obj._asdict().items():
             path = f"{prefix}.{name}"
-            if name in ("mass_total",) and v is None:
+            if name in ("mass_total", "ankle_kp_scale") and v is None:
                 continue
             if isinstance(v, tuple) and len(v) == 2 and all(isinstance(a, (int, float)) for a in v) \
                     and name not in ("latency",) and not name.endswith("_probs"):
@@ -229,6 +238,9 @@ def check_spec(spec: WorldSpec) -> None:
         raise ValueError(f"spec.terrain.grade = {t.grade} must be < 1 in magnitude")
     if spec.model.mass_total is not None and spec.model.mass_total[0] <= 0:
         raise ValueError(f"spec.model.mass_total = {spec.model.mass_total} kg must be > 0")
+    a = spec.model.ankle_kp_scale
+    if a is not None and not (len(a) == 2 and 0.0 < a[0] <= a[1] <= ANKLE_KP_SCALE_MAX):
+        raise ValueError(f"spec.model.ankle_kp_scale = {a} must satisfy 0 < lo <= hi <= {ANKLE_KP_SCALE_MAX}")
 
 
 # ------------------------------------------------------------------------------ sampling
@@ -254,11 +266,17 @@ def sample_model_errors(spec: ModelSpec, key, model) -> ModelErrors:
     link = _u(k[0], spec.link_mass_scale, (nb - 2,))
     mass = (jnp.sum(jnp.asarray(model.body_mass)) if spec.mass_total is None
             else _u(k[1], spec.mass_total))
+    kp = _u(k[4], spec.kp_scale, (N_LEG_JOINTS,))
+    kv = _u(k[5], spec.kv_scale, (N_LEG_JOINTS,))
+    if spec.ankle_kp_scale is not None:  # own stream (fold_in), so the other draws are unchanged
+        ka = _u(jax.random.fold_in(key, 8), spec.ankle_kp_scale, (len(ANKLE_JOINTS),))
+        idx = jnp.asarray(ANKLE_JOINTS)
+        kp = kp.at[idx].set(ka)
+        kv = kv.at[idx].multiply(jnp.sqrt(ka))
     return ModelErrors(
         mass_total=mass, link_mass_scale=link, com_offset=_sym(k[2], spec.com_offset, (3,)),
         joint_offset=_sym(k[3], spec.joint_offset, (N_LEG_JOINTS,)),
-        kp_scale=_u(k[4], spec.kp_scale, (N_LEG_JOINTS,)),
-        kv_scale=_u(k[5], spec.kv_scale, (N_LEG_JOINTS,)),
+        kp_scale=kp, kv_scale=kv,
         torque_scale=_u(k[6], spec.torque_scale, (N_LEG_JOINTS,)),
         friction=_u(k[7], spec.friction))
 

@@ -175,6 +175,31 @@ def test_batched_model_in_axes_under_jit_vmap(setup):
     assert jax.tree.structure(ax) == jax.tree.structure(in_axes)
 
 
+def test_ankle_stiffness_range_overrides_only_the_ankles(setup):
+    """ModelSpec.ankle_kp_scale: ankle kp from its own range, ankle kv x sqrt(kp) (critical damping
+    kept), every other draw bit-identical to the spec without it; the MuJoCo fields follow."""
+    m, mx, spec, _, _, _ = setup
+    wide = spec._replace(model=spec.model._replace(ankle_kp_scale=(0.2, 0.3)))
+    a = jax.tree.map(np.asarray, R.sample_worlds(spec, jax.random.PRNGKey(4), mx, 8))
+    b = jax.tree.map(np.asarray, R.sample_worlds(wide, jax.random.PRNGKey(4), mx, 8))
+    ank = np.array(R.ANKLE_JOINTS)
+    assert [m.joint(int(i) + 1).name[-4:] for i in ank] == ["an_p", "an_r"] * 2
+    other = np.setdiff1d(np.arange(12), ank)
+    np.testing.assert_array_equal(b.model.kp_scale[:, other], a.model.kp_scale[:, other])
+    np.testing.assert_array_equal(b.model.kv_scale[:, other], a.model.kv_scale[:, other])
+    assert np.all((b.model.kp_scale[:, ank] >= 0.2) & (b.model.kp_scale[:, ank] <= 0.3))
+    np.testing.assert_allclose(b.model.kv_scale[:, ank], a.model.kv_scale[:, ank] * np.sqrt(b.model.kp_scale[:, ank]),
+                               rtol=1e-6)
+    for f in ("mass_total", "joint_offset", "torque_scale", "friction"):
+        np.testing.assert_array_equal(getattr(b.model, f), getattr(a.model, f))
+    jax.tree.map(np.testing.assert_array_equal, b.sensor, a.sensor)
+    f = R.model_error_fields(m, R.world_at(b, 0).model)
+    kp0 = m.actuator_gainprm[:12, 0]
+    np.testing.assert_allclose(f["actuator_gainprm"][ank, 0], kp0[ank] * b.model.kp_scale[0, ank], rtol=1e-6)
+    with pytest.raises(ValueError, match=r"ankle_kp_scale = \(0.0, 1.0\) must satisfy 0 < lo <= hi <= 4"):
+        R.check_spec(spec._replace(model=spec.model._replace(ankle_kp_scale=(0.0, 1.0))))
+
+
 def test_bad_spec_is_refused(setup):
     _, mx, _, _, _, _ = setup
     with pytest.raises(ValueError, match="latency"):

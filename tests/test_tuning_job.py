@@ -1,5 +1,6 @@
 """Job files: the example jobs parse; bad keys and values are refused by key path, value and range."""
 
+import json
 import re
 from pathlib import Path
 
@@ -64,12 +65,28 @@ def test_defaults_and_fingerprint():
     (('[objective]', '[optimizer]\ngenerations = 2.5\n[objective]'), r"optimizer\.generations = 2\.5 must be of type int"),
     (('[objective]', '[optimizer]\nsigma0 = true\n[objective]'), r"optimizer\.sigma0 = True must be of type float"),
     (('[objective]', '[heldout]\nbaselines = ["robotis", "alien"]\n[objective]'), r"heldout\.baselines"),
+    (('name = "stand"', 'name = "stand"\nankle_kp_scale = [0.5, 0.2]'), r"scenarios\[0\]\.ankle_kp_scale = \[0\.5, 0\.2\] must be \[lo, hi\] with 0 < lo <= hi <= 4"),
+    (('name = "stand"', 'name = "stand"\nankle_kp_scale = [0.0, 1.0]'), r"ankle_kp_scale = \[0\.0, 1\.0\]"),
+    (('name = "stand"', 'name = "stand"\nankle_kp_scale = 0.5'), r"ankle_kp_scale = 0\.5 must be \[lo, hi\]"),
 ])
 def test_refusals_name_key_value_and_range(patch, expect):
     old, new = patch
     assert old in BASE
     with pytest.raises(J.JobError, match=expect):
         J.loads(BASE.replace(old, new, 1))
+
+
+def test_ankle_stiffness_range_reaches_the_world_spec():
+    from tuning import scenarios as SC
+
+    job = J.loads(BASE.replace('name = "stand"', 'name = "stand"\nnoise = "thesis"\nankle_kp_scale = [0.25, 1]'))
+    e = job.scenarios.entries[0]
+    assert e.ankle_kp_scale == (0.25, 1.0)
+    spec = SC.world_spec(e)
+    assert spec.model.ankle_kp_scale == (0.25, 1.0) and spec.model.kp_scale == (0.8, 1.2)  # others: thesis
+    assert SC.entry_from_dict(json.loads(json.dumps(SC.describe(job.scenarios)))[0]) == e  # report round trip
+    assert SC.world_spec(J.loads(BASE).scenarios.entries[0]).model.ankle_kp_scale is None
+    assert job.fingerprint() != J.loads(BASE.replace('name = "stand"', 'name = "stand"\nnoise = "thesis"')).fingerprint()
 
 
 def test_all_problems_reported_at_once_and_missing_sections():

@@ -125,7 +125,9 @@ class Job:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["scenarios"] = [e._asdict() for e in self.scenarios.entries]
+        # an unset ankle_kp_scale is left out: fingerprints (and checkpoints) of older jobs stay valid
+        d["scenarios"] = [{k: v for k, v in e._asdict().items() if not (k == "ankle_kp_scale" and v is None)}
+                          for e in self.scenarios.entries]
         return d
 
     @property
@@ -161,6 +163,7 @@ weight = float > 0                 # default 1
 rollouts = int in [1, 4096]        # noise seeds per candidate per generation (default 1)
 noise = "none" | "thesis"          # shorthand for the four below (default "none")
 sensor = model_errors = terrain_error = pushes = "none" | "thesis"
+ankle_kp_scale = [lo, hi]          # optional: ankle servo stiffness factor, 0 < lo <= hi <= 4 (kv x sqrt)
 
 [objective]
 mode = "lexicographic" | "weighted"
@@ -324,7 +327,7 @@ def _check_hysteresis(r: _Reader, search, base):
 
 def _scenarios(r: _Reader, tables: list) -> SC.ScenarioSet:
     out = []
-    keys = ("name", "weight", "rollouts", "noise") + SC.DISTRIBUTIONS
+    keys = ("name", "weight", "rollouts", "noise", "ankle_kp_scale") + SC.DISTRIBUTIONS
     for i, t in enumerate(tables):
         p = f"scenarios[{i}]"
         t = dict(t)
@@ -333,10 +336,25 @@ def _scenarios(r: _Reader, tables: list) -> SC.ScenarioSet:
         rollouts = r.get(t, "rollouts", p, int, 1, lo=1, hi=4096)
         noise = r.get(t, "noise", p, str, "none", choices=SC.LEVELS)
         dist = {k: r.get(t, k, p, str, noise, choices=SC.LEVELS) for k in SC.DISTRIBUTIONS}
+        ankle = _ankle_range(r, t, p)
         r.leftover(t, p, keys)
         if name is not None:
-            out.append(SC.ScenarioEntry(name, weight, rollouts, **dist))
+            out.append(SC.ScenarioEntry(name, weight, rollouts, **dist, ankle_kp_scale=ankle))
     return SC.ScenarioSet(tuple(out))
+
+
+def _ankle_range(r: _Reader, t: dict, path: str):
+    """``ankle_kp_scale = [lo, hi]`` of a scenario table, or None."""
+    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX
+
+    if "ankle_kp_scale" not in t:
+        return None
+    v = t.pop("ankle_kp_scale")
+    ok = isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
+    if not ok or not (0.0 < v[0] <= v[1] <= ANKLE_KP_SCALE_MAX):
+        r.err(f"{path}.ankle_kp_scale = {v!r} must be [lo, hi] with 0 < lo <= hi <= {ANKLE_KP_SCALE_MAX}")
+        return None
+    return (float(v[0]), float(v[1]))
 
 
 def _objective(r: _Reader, t: dict) -> Objective:

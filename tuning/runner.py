@@ -561,8 +561,7 @@ def render_replay(run_dir) -> dict:
         raise ResumeError(f"{req_path} does not exist and {run_dir} holds no report.json + job.json: nothing to "
                           "render (was the run finished?)")
     params = EX.load_params(run_dir / "export")
-    entries = tuple(SC.ScenarioEntry(**{k: v for k, v in e.items() if k in SC.ScenarioEntry._fields})
-                    for e in req["scenarios"])
+    entries = tuple(SC.entry_from_dict(e) for e in req["scenarios"])
     import jax.numpy as jnp
 
     key = jnp.asarray(np.asarray(req["key"], np.uint32))

@@ -12,7 +12,9 @@ per scenario, the distributions of what is random about a rollout (thesis Sec. 6
 * ``pushes``: horizontal pushes on the torso (:class:`jaxwalk.randomize.PushSpec`).
 
 Each is ``"none"`` or ``"thesis"`` (the thesis magnitudes of :func:`jaxwalk.randomize.default_spec`);
-``noise`` in a job is the shorthand that sets all four. :class:`ScenarioSet` is what the
+``noise`` in a job is the shorthand that sets all four. ``ankle_kp_scale = [lo, hi]`` widens
+the ankle servos' stiffness range on top of ``model_errors``
+(:attr:`jaxwalk.randomize.ModelSpec.ankle_kp_scale`). :class:`ScenarioSet` is what the
 evaluator receives: the entries in order, ``rollouts`` noise seeds each, so a candidate has
 ``R = sum(rollouts)`` rollouts laid out scenario-major (rollout ``r`` belongs to scenario
 ``rollout_scenario()[r]``).
@@ -23,7 +25,7 @@ imports :mod:`jaxwalk.randomize` (JAX) lazily.
 
 from __future__ import annotations
 
-from typing import NamedTuple, Tuple
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -48,6 +50,7 @@ class ScenarioEntry(NamedTuple):
     model_errors: str = "none"
     terrain_error: str = "none"
     pushes: str = "none"
+    ankle_kp_scale: Optional[Tuple[float, float]] = None  # (lo, hi): ankle servo stiffness range (ModelSpec)
 
 
 class ScenarioSet(NamedTuple):
@@ -85,8 +88,19 @@ def world_spec(entry: ScenarioEntry):
     thesis, none = RZ.default_spec(), RZ.none_spec()
     pick = lambda level, field: getattr(thesis if level == "thesis" else none, field)  # noqa: E731
     terr = thesis.terrain if entry.terrain_error == "thesis" else none.terrain
-    return RZ.WorldSpec(sensor=pick(entry.sensor, "sensor"), model=pick(entry.model_errors, "model"),
+    model = pick(entry.model_errors, "model")
+    if entry.ankle_kp_scale is not None:
+        model = model._replace(ankle_kp_scale=tuple(float(a) for a in entry.ankle_kp_scale))
+    return RZ.WorldSpec(sensor=pick(entry.sensor, "sensor"), model=model,
                         terrain=terr, pushes=pick(entry.pushes, "pushes"))
+
+
+def entry_from_dict(d: dict) -> ScenarioEntry:
+    """A :class:`ScenarioEntry` from its JSON form (``describe``, report.json): lists back to tuples."""
+    kw = {k: v for k, v in d.items() if k in ScenarioEntry._fields}
+    if kw.get("ankle_kp_scale") is not None:
+        kw["ankle_kp_scale"] = tuple(float(a) for a in kw["ankle_kp_scale"])
+    return ScenarioEntry(**kw)
 
 
 def describe(s: ScenarioSet) -> list:
