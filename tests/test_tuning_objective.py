@@ -68,6 +68,19 @@ def test_nan_rollout_is_a_failure_even_if_it_claims_success():
     assert fit.valid.all() and OBJ.ranks(fit.keys).tolist() == [0, 1]
 
 
+def test_success_means_ignore_failed_rollouts():
+    """Held-out 'on success' terms: weights renormalised over ok rollouts, no fail value, NaN when none."""
+    job = _job()
+    w = job.scenarios.rollout_weights()  # 0.125, 0.125, 0.375, 0.375
+    o = _outcome([[1, 0, 1, 0], [0, 0, 0, 0]], [[0.02, -5.0, 0.04, np.nan], [0.03] * 4])
+    sm = OBJ.success_means(job, o, w)
+    fit = OBJ.evaluate(job, o, w)
+    assert np.isclose(sm[0, 0], fit.terms[0, 0]) and np.isclose(sm[0, 0], 0.5)  # rates stay all-rollout
+    assert np.isclose(sm[0, 1], (0.125 * 0.02 + 0.375 * 0.04) / 0.5)  # = 0.035, the -5 and NaN are not in it
+    assert np.isclose(sm[1, 0], 0.0) and np.isnan(sm[1, 1])
+    assert not np.isclose(fit.terms[0, 1], sm[0, 1])  # the imputed mean differs
+
+
 def test_documented_infinities_are_not_failures():
     job = _job()
     o = _outcome([[1, 1, 1, 1]], [[np.inf, np.inf, 0.02, 0.02]])  # no SSP tick while standing

@@ -112,6 +112,9 @@ def test_end_to_end_files_report_and_export(full_run, job, evaluator, capsys):
     fit = OBJ.evaluate(job, evaluator(space.params_batch(full_run.best_unit[None]), scen, key),
                        scen.rollout_weights())
     assert np.isclose(rows["tuned"]["terms"]["min_zmp_margin"], fit.terms[0, 1])
+    sm = OBJ.success_means(job, evaluator(space.params_batch(full_run.best_unit[None]), scen, key), scen.rollout_weights())
+    got = rows["tuned"]["terms_on_success"]["min_zmp_margin"]
+    assert (got is None and np.isnan(sm[0, 1])) or np.isclose(got, sm[0, 1])
     assert rows["tuned"]["searched_values"] == pytest.approx(full_run.best_values, rel=1e-6)
     assert rows["preset:robotis"]["searched_values"]["balance.foot_z_force_p_gain"] == pytest.approx(0.001)
     assert {"best", "median", "worst"} <= set(rep["replay"]["picks"])

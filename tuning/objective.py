@@ -81,6 +81,24 @@ def _term_rollouts(metric: str, fail_value, ok, f) -> np.ndarray:
     return np.where(keep, v, fv)
 
 
+def success_means(job: Job, outcome: M.Outcome, weights: np.ndarray) -> np.ndarray:
+    """(P, T) the terms measured on the successful rollouts only: weighted means of the raw values
+    (weights renormalised over the ok rollouts), no fail value imputed; NaN where a candidate has
+    no ok rollout. ``success_rate`` / ``fall_rate`` stay the all-rollout rates. For reading a
+    held-out table: the imputed means mix "walks badly" with "falls"; these show how the walks went."""
+    ok, f = rollout_values(outcome)
+    w = np.broadcast_to(np.asarray(weights, np.float64), ok.shape) * ok
+    tot = w.sum(axis=-1)
+    out = []
+    for t in job.objective.terms:
+        if t.metric in ("success_rate", "fall_rate"):
+            out.append(_aggregate(_term_rollouts(t.metric, None, ok, f), np.asarray(weights, np.float64), "mean"))
+            continue
+        v = np.where(ok, f[t.metric], 0.0)
+        out.append(np.where(tot > 0, np.sum(v * w, axis=-1) / np.where(tot > 0, tot, 1.0), np.nan))
+    return np.stack(out, axis=-1)
+
+
 def _aggregate(v: np.ndarray, w: np.ndarray, how: str, threshold: float = 0.0) -> np.ndarray:
     if how == "mean":
         return np.sum(v * w, axis=-1)

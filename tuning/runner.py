@@ -493,6 +493,7 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
     space.check_inside(jax.tree_util.tree_map(lambda a: a[:2], cand))
     outcome = evaluator(cand, scen_h, key_h)
     fit = OBJ.evaluate(job, outcome, scen_h.rollout_weights())
+    on_success = OBJ.success_means(job, outcome, scen_h.rollout_weights())
     rk = OBJ.ranks(fit.keys)
     sidx = scen_h.rollout_scenario()
     rows = []
@@ -501,6 +502,8 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
         vals = space.as_dict(space.values_of(jax.tree_util.tree_map(lambda a: a[i:i + 1], cand))[0])
         rows.append({"name": n, "rank": int(rk[i]), "valid": bool(fit.valid[i]), "score": float(fit.score[i]),
                      "terms": _term_dict(job, fit.terms[i]),
+                     "terms_on_success": {k: (v if np.isfinite(v) else None)
+                                          for k, v in _term_dict(job, on_success[i]).items()},
                      "constraints": {f"{c.aggregate}({c.metric})<={c.max}": float(v)
                                      for c, v in zip(job.constraints, fit.constraints[i])},
                      "violation": float(fit.violation[i]), "success_by_scenario": per_s, "searched_values": vals})
@@ -581,6 +584,11 @@ def format_table(job: Job, rows: list) -> str:
     for r in sorted(rows, key=lambda r: r["rank"]):
         lines.append(f"{r['name']:20} {r['rank']:4d} " + " ".join(f"{r['terms'][t]:16.5g}" for t in terms)
                      + f" {r['violation']:10.4g}" + ("" if r["valid"] else "  (invalid: non-finite)"))
+    lines.append("the same terms on the successful rollouts only (no fail values):")
+    for r in sorted(rows, key=lambda r: r["rank"]):
+        so = r.get("terms_on_success", {})
+        lines.append(f"{r['name']:20} {'':4} " + " ".join(
+            f"{so[t]:16.5g}" if so.get(t) is not None else f"{'-':>16}" for t in terms))
     lines.append("searched leaves: " + "; ".join(
         f"{n}: tuned {rows[0]['searched_values'][n]:.5g}" for n in rows[0]["searched_values"]))
     return "\n".join(lines)
