@@ -24,11 +24,12 @@ joint calibration offsets; Sec. 2: terrain known to the centimetre range):
   ``c`` drives the true joint to ``c - o``: ``actuator_biasprm[0] = -kp o`` in the position servo
   ``tau = kp (c - o - q) - kv qdot``.
 * servo stiffness/damping (``gainprm[0]``, ``biasprm[1:3]``) and torque limits
-  (``actuator_forcerange``) scale per joint; ``ModelSpec.ankle_kp_scale`` (off by default) gives
-  the four ankle servos their own, wider stiffness range, with their damping scaled by the square
-  root so a critically damped servo stays critically damped (the ankle stiffness is the least
-  known servo parameter: ``experiments/rocking_study.py --stiffness``); sole, floor and terrain share the sampled friction
-  (MuJoCo combines geom frictions with max, so all contact geoms are set).
+  (``actuator_forcerange``) scale per joint. ``ModelSpec.ankle_kp_scale`` (off by default) gives
+  the four ankle servos their own, wider stiffness range, their damping scaled by its square root
+  so a critically damped servo stays critically damped (the ankle stiffness is the least known
+  servo parameter: ``experiments/rocking_study.py --stiffness``).
+* sole, floor and terrain share the sampled friction (MuJoCo combines geom frictions with max,
+  so all contact geoms are set).
 * terrain: the plan sees :class:`~jaxwalk.terrain.TerrainParams`; physics gets it perturbed by
   ``TerrainError`` (per-box heights +-2 cm, x shift +-1 cm).
 """

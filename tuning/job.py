@@ -345,10 +345,10 @@ def _scenarios(r: _Reader, tables: list) -> SC.ScenarioSet:
 
 def _ankle_range(r: _Reader, t: dict, path: str):
     """``ankle_kp_scale = [lo, hi]`` of a scenario table, or None."""
-    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX
-
     if "ankle_kp_scale" not in t:
         return None
+    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX  # JAX: only for jobs that use the key
+
     v = t.pop("ankle_kp_scale")
     ok = isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
     if not ok or not (0.0 < v[0] <= v[1] <= ANKLE_KP_SCALE_MAX):
