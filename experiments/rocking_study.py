@@ -33,14 +33,16 @@ import json
 import numpy as np
 
 
+def with_(p, **kw):
+    """``p`` with leaves set by ``group__leaf=value`` keywords."""
+    for k, v in kw.items():
+        grp, leaf = k.split("__")
+        p = p._replace(**{grp: getattr(p, grp)._replace(**{leaf: v})})
+    return p
+
+
 def variants(controller: str):
     from jaxwalk import params as JP
-
-    def with_(p, **kw):
-        for k, v in kw.items():
-            grp, leaf = k.split("__")
-            p = p._replace(**{grp: getattr(p, grp)._replace(**{leaf: v})})
-        return p
 
     torque_off = dict(balance__foot_roll_torque_p_gain=0.0, balance__foot_pitch_torque_p_gain=0.0,
                       balance__foot_roll_torque_d_gain=0.0, balance__foot_pitch_torque_d_gain=0.0)
@@ -64,15 +66,13 @@ def _stand(controller: str, params_list, kp_scales, seconds, scenario: str = "st
     import jax.numpy as jnp
 
     from jaxwalk import sim
-    from jaxwalk.robot import LEG_JOINTS
 
-    ankles = [i for i, nm in enumerate(LEG_JOINTS) if "_an_" in nm]
     n = len(params_list)
     model, mx = sim._model("johnny5")
-    scen, plan_ticks, _ = sim.make_scenarios(scenario, "none", n, 0, model)
-    me = scen.world.model
-    ks = jnp.ones((n, 12)).at[:, jnp.array(ankles)].set(jnp.asarray(kp_scales, jnp.float32)[:, None])
-    scen = scen._replace(world=scen.world._replace(model=me._replace(kp_scale=ks, kv_scale=jnp.sqrt(ks))))
+    none = sim.noise_spec("none")
+    entries = [(scenario, none._replace(model=none.model._replace(ankle_kp_scale=(float(k), float(k)))), 1)
+               for k in kp_scales]
+    scen, plan_ticks, _ = sim.build_rollouts(entries, jax.random.PRNGKey(0), model)
     cfg = sim.SimConfig(controller=controller, gait=sim.controller_gait(controller),
                         n_ticks=plan_ticks if seconds is None else int(round(seconds / sim.DT)), log=True)
     pb = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]), *params_list)
@@ -95,9 +95,6 @@ def _rocking(log, i):
 def stiffness_sweep(seconds: float):
     from jaxwalk import params as JP
 
-    def with_(p, grp, **kw):
-        return p._replace(**{grp: getattr(p, grp)._replace(**kw)})
-
     scales = (1.0, 0.5, 0.25)
     rows = []
     tp = (0.0, 0.0003, 0.0006, 0.0009, 0.0012, 0.0015, 0.002, 0.003)
@@ -105,16 +102,16 @@ def stiffness_sweep(seconds: float):
     plist, kl, lab = [], [], []
     for s in scales:
         for g in tp:
-            plist.append(with_(base, "balance", foot_roll_torque_p_gain=g, foot_pitch_torque_p_gain=g))
+            plist.append(with_(base, balance__foot_roll_torque_p_gain=g, balance__foot_pitch_torque_p_gain=g))
             kl.append(s), lab.append(("robotis", "torque P [rad/(N m)]", g, s))
     th = JP.default_params("thesis")
-    th = with_(th, "balance", foot_roll_torque_p_gain=0.0, foot_pitch_torque_p_gain=0.0,
-               foot_roll_torque_d_gain=0.0, foot_pitch_torque_d_gain=0.0)
+    th = with_(th, balance__foot_roll_torque_p_gain=0.0, balance__foot_pitch_torque_p_gain=0.0,
+               balance__foot_roll_torque_d_gain=0.0, balance__foot_pitch_torque_d_gain=0.0)
     zp = (0.0, 0.01, 0.02, 0.035, 0.05)
     plist2, kl2, lab2 = [], [], []
     for s in scales:
         for g in zp:
-            plist2.append(with_(th, "thesis", zmp_p=g))
+            plist2.append(with_(th, thesis__zmp_p=g))
             kl2.append(s), lab2.append(("thesis", "ZMP P", g, s))
     for ctrl, pl, kk, lb in (("robotis", plist, kl, lab), ("thesis", plist2, kl2, lab2)):
         out, log = _stand(ctrl, pl, kk, seconds)
@@ -138,7 +135,7 @@ def walk_yaw():
     from jaxwalk import params as JP
 
     opc = JP.default_params("robotis")
-    tq0 = opc._replace(balance=opc.balance._replace(foot_roll_torque_p_gain=0.0, foot_pitch_torque_p_gain=0.0))
+    tq0 = with_(opc, balance__foot_roll_torque_p_gain=0.0, balance__foot_pitch_torque_p_gain=0.0)
     vs = [("OPC", opc, 1.0), ("OPC, torque PDs off", tq0, 1.0), ("OPC, ankle kp x0.25", opc, 0.25),
           ("zero gains", JP.default_params("zero"), 1.0)]
     out, log = _stand("robotis", [v[1] for v in vs], [v[2] for v in vs], None, "default_gait")
