@@ -332,7 +332,9 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
         start += c
     worlds = jax.tree.map(lambda *xs: jnp.concatenate(xs), *worlds)
     terr = [d.terrain() for d in defs]
-    worlds = worlds._replace(terrain=jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(xs[i]) for i in idx]), *terr))
+    # stack the few distinct terrains, then gather: one op per leaf whatever the batch (a stack of
+    # one operand per rollout compiled a B-operand concatenate per leaf: minutes at B = 16384)
+    worlds = worlds._replace(terrain=jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs])[idx], *terr))
     pushes = worlds.pushes
     for j, dfn in enumerate(defs):
         if dfn.pushes:
@@ -344,7 +346,7 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
                                      height=jnp.where(sel[:, None], h, pushes.height))
     worlds = worlds._replace(pushes=pushes)
     plan_b = jax.tree.map(lambda x: jnp.asarray(x)[idx], stacked)
-    z0 = jnp.asarray([defs[i].z0 for i in idx], jnp.float32)
+    z0 = jnp.asarray(np.array([d.z0 for d in defs], np.float32)[idx])
     tilt0 = jnp.zeros((len(idx), 2), jnp.float32)
     return Scenario(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
 
