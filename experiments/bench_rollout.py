@@ -8,7 +8,8 @@ and the wall time of one tuning-size generation (4096 rollouts x 10 s).
 
 Closed loop = gait reference (precomputed per rollout by the GPG scan) + sensor fault model +
 balance controller + IK + joint feedback + 4 MJX substeps per 8 ms tick, with thesis noise.
-The "controller + sensors overhead" column is closed-loop time over raw-physics time, minus one.
+The "controller + sensors overhead" column is closed-loop time over raw-physics time, minus one;
+"setup" is the host side before the first call (model, GPG plans, sampled worlds, transfer).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "de
 
     from jaxwalk import gait, robot, sim
 
+    t_setup = time.perf_counter()
     model = robot.load_model("johnny5")
     mx = robot.put_model(model)
     scen, n_ticks, _ = sim.make_scenarios(scenario, "thesis", batch, 0, model)
@@ -39,6 +41,8 @@ def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "de
     keys = jax.random.split(jax.random.PRNGKey(1), batch)
     fn = sim.batched_rollout(cfg, mx)
     args = sim.shard((params, scen, keys), batch)
+    jax.block_until_ready(args)
+    setup = time.perf_counter() - t_setup
     t0 = time.perf_counter()
     out, _ = fn(*args)
     jax.block_until_ready(out.success)
@@ -49,7 +53,7 @@ def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "de
     dt = time.perf_counter() - t0
     ticks = batch * n_ticks
     return dict(batch=batch, n_ticks=n_ticks, ticks_per_s=ticks / dt, steps_per_s=ticks * cfg.n_substeps / dt,
-                wall_s=dt, compile_s=first - dt, success=float(np.mean(np.asarray(out.success))))
+                wall_s=dt, compile_s=first - dt, setup_s=setup, success=float(np.mean(np.asarray(out.success))))
 
 
 def raw_physics(batch: int, steps: int):
@@ -73,7 +77,7 @@ def main(argv=None) -> int:
     print(f"device {dev.platform}:{getattr(dev, 'device_kind', dev)} x{jax.device_count()}, host cores {os.cpu_count()}")
     rows = []
     hdr = (f"{'batch':>6} {'ticks':>6} {'closed-loop ticks/s':>20} {'closed-loop steps/s':>20} "
-           f"{'raw MJX steps/s':>16} {'overhead':>9} {'compile[s]':>10} {'success':>8}")
+           f"{'raw MJX steps/s':>16} {'overhead':>9} {'compile[s]':>10} {'setup[s]':>8} {'success':>8}")
     print(hdr)
     print("-" * len(hdr))
     for b in [int(x) for x in args.batches.split(",") if x.strip()]:
@@ -82,7 +86,7 @@ def main(argv=None) -> int:
         over = raw["steps_per_s"] / cl["steps_per_s"] - 1.0
         rows.append(dict(closed_loop=cl, raw=raw, overhead=over))
         print(f"{b:6d} {cl['n_ticks']:6d} {cl['ticks_per_s']:20.0f} {cl['steps_per_s']:20.0f} "
-              f"{raw['steps_per_s']:16.0f} {over:9.1%} {cl['compile_s']:10.1f} {cl['success']:8.2f}", flush=True)
+              f"{raw['steps_per_s']:16.0f} {over:9.1%} {cl['compile_s']:10.1f} {cl['setup_s']:8.1f} {cl['success']:8.2f}", flush=True)
     gen = None
     if args.generation:
         b, s = args.generation.lower().split("x")
