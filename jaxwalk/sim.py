@@ -69,7 +69,14 @@ class Scenario(NamedTuple):
 
 
 class Log(NamedTuple):
-    """Per-tick trajectory log of one rollout (leading axis: ticks), S_global / world frame."""
+    """Per-tick trajectory log of one rollout (leading axis: ticks), S_global / world frame.
+
+    Row k is control tick k: its inputs and outputs (``ref``, ``ft_*``, ``imu_*``, ``q_cmd``,
+    ``diag``) belong to the tick's sample at ``k DT``, so ``ft_meas - ft_true`` is exactly the
+    calibration and fault model of that sample; the physics after the tick's substeps (``qpos``,
+    ``xpos``, ``cob``, ``com``, ``cop``, ``grf``, ``torque``) to ``t = (k + 1) DT``. The sensor
+    sample of tick k+1 and ``grf`` of row k come from the same MuJoCo forward pass.
+    """
 
     t: object
     alive: object
@@ -231,8 +238,6 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
         live = alive & ~fail_now
 
         # ---- metrics (only while alive)
-        true_n = robot.true_measurements(d_next.sensordata, t + DT)
-        ftr, ftl = true_n.ft_r, true_n.ft_l
         sx, sm = d_next.site_xpos, d_next.site_xmat
         cop_r, fn_r, mr = _contact_cop(m, d_new, ids["r_geoms"], sx[ids["r_sole"]], sm[ids["r_sole"]], -1.0)
         cop_l, fn_l, ml = _contact_cop(m, d_new, ids["l_geoms"], sx[ids["l_sole"]], sm[ids["l_sole"]], 1.0)
@@ -264,7 +269,7 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
             subtree_com = d_next.subtree_com[pelvis] - offset
             out = Log(t=t + DT, alive=live, qpos=d_next.qpos, xpos=d_next.xpos, xquat=d_next.xquat,
                       cob=cob_true, com=subtree_com, ref=refg_k,
-                      ft_true=jnp.stack([ftr, ftl]), ft_meas=jnp.stack([meas.ft_r, meas.ft_l]),
+                      ft_true=jnp.stack([true.ft_r, true.ft_l]), ft_meas=jnp.stack([meas.ft_r, meas.ft_l]),
                       imu_true=jnp.concatenate([true.imu_quat, true.imu_gyro, true.imu_acc]),
                       imu_meas=jnp.concatenate([meas.imu_quat, meas.imu_gyro, meas.imu_acc]),
                       cop=jnp.stack([jnp.where(fn_r > 20.0, cop_r - offset, jnp.nan),

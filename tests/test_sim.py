@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxwalk import sim
+from jaxwalk import sensors, sim
 from jaxwalk.metrics import FAIL_DIVERGED, FAIL_FALL, FAIL_NONE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,6 +45,18 @@ def test_open_loop_short_walk_makes_progress():
     assert np.all(log.alive[0])
     # the log's CoB path ends where the reference does
     np.testing.assert_allclose(log.cob[0, -1, :2], log.ref.cob_pos[0, -1, :2], atol=0.03)
+    # F/T with ideal sensors: the reading is the raw wrench minus the air wrench (eq. 6.3) of the
+    # same sample, and it equals the sole's contact normal force, an independent computation from
+    # the contacts (the sample of tick k+1 and grf of row k share a forward pass); the raw
+    # sensor-site force is lower by the foot's weight, which the calibration removes
+    air = np.asarray(sensors.sensor_params(sim._model("johnny5")[0]).ft_air)
+    np.testing.assert_allclose(log.ft_meas[0], log.ft_true[0] - air, atol=1e-3)
+    loaded = log.grf[0, :-1] > 100.0
+    assert loaded[:, 0].sum() > 100 and loaded[:, 1].sum() > 100
+    err_meas = np.abs(log.ft_meas[0, 1:, :, 2] - log.grf[0, :-1])[loaded]
+    err_raw = np.abs(log.ft_true[0, 1:, :, 2] - log.grf[0, :-1])[loaded]
+    assert np.median(err_meas) < 1.0 and np.percentile(err_meas, 95) < 5.0
+    assert np.median(err_raw) == pytest.approx(-air[0, 2], abs=1.0)
 
 
 def test_nan_rollout_is_masked_and_neighbours_equal_unbatched(short):
@@ -107,7 +119,7 @@ def test_bad_inputs_are_refused():
 
 SHARD_SCRIPT = r"""
 import json, jax, numpy as np
-from jaxwalk import sim
+from jaxwalk import sensors, sim
 assert jax.device_count() == 4, jax.devices()
 model, mx = sim._model("johnny5")
 scen, _, _ = sim.make_scenarios("stand", "thesis", 4, seed=5, model=model)
