@@ -111,6 +111,7 @@ def _cmd_simulate(args) -> int:
             ("median distance [m]", f"{rec['median_distance_m']:.3f}"),
             ("max joint torque [N m]", f"{rec['max_peak_torque_Nm']:.1f}"),
             ("mean time over continuous torque [s]", f"{rec['mean_time_over_continuous_s']:.2f}"),
+            ("mean time tipping on a sole edge [s]", f"{rec['mean_time_tipping_s']:.2f}"),
             ("simulated time per rollout [s]", f"{rec['sim_seconds']:.2f}"), ("wall time [s]", f"{rec['wall_seconds']:.1f}")]
     w = max(len(r[0]) for r in rows)
     for k, v in rows:

@@ -15,6 +15,9 @@ Array = Any
 FAIL_NONE, FAIL_FALL, FAIL_SAFETY_STOP, FAIL_DIVERGED, FAIL_INFEASIBLE = 0, 1, 2, 3, 4
 FAILURE_NAMES = {FAIL_NONE: "none", FAIL_FALL: "fall", FAIL_SAFETY_STOP: "safety_stop",
                  FAIL_DIVERGED: "diverged", FAIL_INFEASIBLE: "infeasible_plan"}
+# m: a support-foot CoP closer than this to its sole edge means the foot is rolling on that edge
+# (only the edge's contacts carry load); Outcome.time_tipping counts these SSP ticks
+TIP_MARGIN = 1e-3
 
 
 class Outcome(NamedTuple):
@@ -22,7 +25,8 @@ class Outcome(NamedTuple):
     failure: Array  # int32 failure code (FAIL_*), the first that happened
     fall_time: Array  # s since start of the first failure; +inf when none
     min_zmp_margin: Array  # m, min over SSP ticks of the signed distance of the true CoP to the
-    #                        support-sole edge (> 0 inside); +inf if no SSP tick was simulated
+    #                        support-sole edge (> 0 inside); +inf if no SSP tick was simulated. The
+    #                        contact CoP cannot leave the sole: it saturates at 0 once the foot tips
     cob_rms_error: Array  # m, RMS of |CoB_true - CoB_desired| (horizontal + vertical) over the run
     peak_landing_fz: Array  # N, max normal ground force on the landing foot in the 0.2 s after its planned touch-down
     peak_torque: Array  # N m, max |actuator torque| of the 12 leg servos
@@ -32,3 +36,5 @@ class Outcome(NamedTuple):
     max_tilt: Array  # rad, max |roll| / |pitch| of the pelvis
     time_over_continuous: Array  # s, time any leg servo exceeded its continuous torque rating
     #                              (the overload that shuts the knees down, thesis 6.4.2 / 7.1)
+    time_tipping: Array  # s, SSP time the support foot's true CoP lay within TIP_MARGIN of its sole
+    #                      edge: the foot rolling on an edge (how long min_zmp_margin sat at 0)

@@ -31,7 +31,8 @@ import numpy as np
 
 from jaxwalk import gait, robot
 from jaxwalk import scenarios as SC
-from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_SAFETY_STOP, Outcome)
+from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_SAFETY_STOP, TIP_MARGIN,
+                             Outcome)
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 DT = 0.008
@@ -207,7 +208,8 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
     acc0 = dict(alive=~infeasible, failure=jnp.where(infeasible, FAIL_INFEASIBLE, FAIL_NONE).astype(jnp.int32),
                 fall_time=jnp.where(infeasible, 0.0, inf).astype(f32), min_margin=inf, err2=jnp.zeros((), f32),
                 n_alive=jnp.zeros((), f32), peak_land=jnp.zeros((), f32), peak_tau=jnp.zeros((), f32),
-                t_limit=jnp.zeros((), f32), t_cont=jnp.zeros((), f32), max_tilt=jnp.zeros((), f32))
+                t_limit=jnp.zeros((), f32), t_cont=jnp.zeros((), f32), t_tip=jnp.zeros((), f32),
+                max_tilt=jnp.zeros((), f32))
 
     def tick(carry, k):
         d, s_state, c_state, acc = carry
@@ -262,6 +264,7 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
             peak_land=jnp.where(live, jnp.maximum(acc["peak_land"], fz_land), acc["peak_land"]),
             peak_tau=jnp.where(live, jnp.maximum(acc["peak_tau"], jnp.max(tau)), acc["peak_tau"]),
             t_limit=acc["t_limit"] + w * at_lim * DT, t_cont=acc["t_cont"] + w * over_cont * DT,
+            t_tip=acc["t_tip"] + w * (margin < TIP_MARGIN) * DT,
             max_tilt=jnp.where(live, jnp.maximum(acc["max_tilt"], tilt), acc["max_tilt"]),
         )
         out = None
@@ -289,7 +292,7 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
         cob_rms_error=jnp.sqrt(acc["err2"] / jnp.maximum(acc["n_alive"], 1.0)),
         peak_landing_fz=acc["peak_land"], peak_torque=acc["peak_tau"], time_at_torque_limit=acc["t_limit"],
         distance=distance, duration=acc["n_alive"] * DT, max_tilt=acc["max_tilt"],
-        time_over_continuous=acc["t_cont"])
+        time_over_continuous=acc["t_cont"], time_tipping=acc["t_tip"])
     return outcome, log
 
 
@@ -585,6 +588,7 @@ def summary(outcome: Outcome, info: dict, scenario: str, batch: int) -> dict:
         "max_peak_torque_Nm": float(np.max(o.peak_torque)),
         "mean_time_at_torque_limit_s": float(np.mean(o.time_at_torque_limit)),
         "mean_time_over_continuous_s": float(np.mean(o.time_over_continuous)),
+        "mean_time_tipping_s": float(np.mean(o.time_tipping)),
         "sim_seconds": float(info["sim_seconds"]), "wall_seconds": float(info["wall_seconds"]),
         "devices": info["devices"],
     }

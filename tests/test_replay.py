@@ -234,7 +234,8 @@ def test_select_rollouts():
                 fall_time=f(np.inf, 2.0, np.inf, np.inf, 0.5), min_zmp_margin=f(0, 0, 0, 0, 0),
                 cob_rms_error=f(0.02, 0.01, 0.005, 0.03, 0.01), peak_landing_fz=f(0, 0, 0, 0, 0),
                 peak_torque=f(0, 0, 0, 0, 0), time_at_torque_limit=f(0, 0, 0, 0, 0), distance=f(0, 0, 0, 0, 0),
-                duration=f(0, 0, 0, 0, 0), max_tilt=f(0, 0, 0, 0, 0), time_over_continuous=f(0, 0, 0, 0, 0))
+                duration=f(0, 0, 0, 0, 0), max_tilt=f(0, 0, 0, 0, 0), time_over_continuous=f(0, 0, 0, 0, 0),
+                time_tipping=f(0, 0, 0, 0, 0))
     idx, labels = replay.select_rollouts(o)
     assert idx == [2, 3, 4]  # best: lowest error; median: 3rd of [2, 0, 3, 1, 4]; worst: the earliest fall
     assert labels[0].startswith("best") and labels[2].startswith("worst")

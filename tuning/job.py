@@ -43,8 +43,8 @@ METRICS = DERIVED_METRICS + tuple(f for f in M.Outcome._fields if f not in BOOL_
 DEFAULT_GOAL = {"success_rate": "max", "fall_rate": "min", "min_zmp_margin": "max", "distance": "max",
                 "duration": "max", "fall_time": "max"}
 DEFAULT_FAIL_VALUE = {"min_zmp_margin": -0.11, "cob_rms_error": 0.1, "peak_landing_fz": 2000.0,
-                      "peak_torque": 300.0, "time_at_torque_limit": 10.0, "time_over_continuous": 10.0, "distance": 0.0, "duration": 0.0,
-                      "max_tilt": 0.5, "fall_time": 0.0}
+                      "peak_torque": 300.0, "time_at_torque_limit": 10.0, "time_over_continuous": 10.0,
+                      "time_tipping": 10.0, "distance": 0.0, "duration": 0.0, "max_tilt": 0.5, "fall_time": 0.0}
 BASELINES = ("robotis", "ppc", "thor_mang", "zero", "thesis")
 
 
