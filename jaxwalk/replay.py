@@ -268,6 +268,41 @@ def ft_zmp_global(ref, ft_filtered, threshold=GRF_LOADED):
     return zmp_est_global(ref, out)
 
 
+def support_margin(log, model=None, min_load: float = 50.0):
+    """Per tick the support foot's CoP margin from the log, the NumPy counterpart of the in-loop
+    metric (``Outcome.min_zmp_margin`` / ``time_tipping``): in the SSP, with the support sole
+    loaded above ``min_load`` N, the signed distance (m, > 0 inside) of its true CoP to the sole
+    rectangle's edge in the sole frame; +inf elsewhere. Returns ``(margin (..., T), edge (..., T))``
+    with ``edge`` 0 where the nearest edge is the toe or heel, 1 where it is a side.
+
+    The CoP comes back to the world through :func:`world_offset`; the sole frame is the
+    ``*_sole`` site of the foot body at the logged foot pose.
+    """
+    from jaxwalk.terrain import SOLE_LATERAL_OFFSET, SOLE_LENGTH, SOLE_WIDTH
+    from jaxwalk.types import LEFT_SWING, RIGHT_SWING
+
+    model = _model(model)
+    ref = log.ref
+    t = np.asarray(ref.t, float)
+    ssp = (t >= np.asarray(ref.ssp_start)) & (t < np.asarray(ref.ssp_end))
+    mf = np.asarray(ref.moving_foot)
+    cop_w = np.asarray(log.cop, float) + world_offset(log, model)[..., None, None, :]
+    grf = np.asarray(log.grf, float)
+    out, edge = np.full(t.shape, np.inf), np.zeros(t.shape, int)
+    for s, name, swing_other, sign in ((0, "r_sole", LEFT_SWING, -1.0), (1, "l_sole", RIGHT_SWING, 1.0)):
+        sid = model.site(name).id
+        b = int(model.site_bodyid[sid])
+        rot = _quat_to_mat(np.asarray(log.xquat, float)[..., b, :])
+        site = np.asarray(log.xpos, float)[..., b, :] + rot @ np.asarray(model.site_pos[sid], float)
+        p = np.einsum("...ji,...j->...i", rot, cop_w[..., s, :] - site)
+        mx = SOLE_LENGTH / 2 - np.abs(p[..., 0])
+        my = SOLE_WIDTH / 2 - np.abs(p[..., 1] - sign * SOLE_LATERAL_OFFSET)
+        sup = ssp & (mf == swing_other) & (grf[..., s] > min_load) & np.isfinite(mx) & np.isfinite(my)
+        out = np.where(sup, np.minimum(mx, my), out)
+        edge = np.where(sup, (my < mx).astype(int), edge)
+    return out, edge
+
+
 def combined_cop(cop, grf):
     """Whole-body CoP (..., 3): the normal-force-weighted mean of the loaded feet's CoPs; NaN when unloaded."""
     cop = np.asarray(cop, float)

@@ -30,13 +30,14 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from jaxwalk import gait, robot
+from jaxwalk import terrain as T
 from jaxwalk import scenarios as SC
 from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_SAFETY_STOP, TIP_MARGIN,
                              Outcome)
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 DT = 0.008
-SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = 0.11, 0.075, 0.014
+SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WIDTH / 2, T.SOLE_LATERAL_OFFSET
 
 
 @dataclasses.dataclass(frozen=True)

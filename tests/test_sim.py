@@ -11,9 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxwalk import sensors, sim
+from jaxwalk import replay, sensors, sim
 from jaxwalk.metrics import FAIL_DIVERGED, FAIL_FALL, FAIL_NONE, TIP_MARGIN
-from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 ROOT = Path(__file__).resolve().parents[1]
 TICKS = 100  # 0.8 s: enough for the masking/batching checks
@@ -58,38 +57,13 @@ def test_open_loop_short_walk_makes_progress():
     err_raw = np.abs(log.ft_true[0, 1:, :, 2] - log.grf[0, :-1])[loaded]
     assert np.median(err_meas) < 1.0 and np.percentile(err_meas, 95) < 5.0
     assert np.median(err_raw) == pytest.approx(-air[0, 2], abs=1.0)
-    # time tipping: recomputed from the log's CoP and foot poses (not the in-loop margin)
-    n_tip = _tipping_ticks(log, sim._model("johnny5")[0])
-    assert n_tip > 0  # the open-loop support foot rolls onto its inner edge in every SSP (README)
-    assert abs(float(out.time_tipping[0]) / sim.DT - n_tip) <= 2
-    assert float(out.min_zmp_margin[0]) < TIP_MARGIN
-
-
-def _quat_mat(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def _tipping_ticks(log, model):
-    """SSP ticks of rollout 0 whose support-foot CoP lies within TIP_MARGIN of the sole edge, from
-    the log: CoP (plan frame) back to the world through the cob site, then into the sole frame."""
-    pel, site = model.site("cob").bodyid[0], model.site("cob").pos
-    off = log.xpos[0, 0, pel] + _quat_mat(log.xquat[0, 0, pel]) @ site - log.cob[0, 0]  # world - plan
-    ref, n = log.ref, 0
-    for k in range(log.t.shape[1]):
-        t = k * sim.DT
-        s = {LEFT_SWING: 0, RIGHT_SWING: 1}.get(int(ref.moving_foot[0, k]))
-        if s is None or not ref.ssp_start[0, k] <= t < ref.ssp_end[0, k] or log.grf[0, k, s] <= 50.0:
-            continue
-        sole = model.site(("r_sole", "l_sole")[s])
-        R = _quat_mat(log.xquat[0, k, sole.bodyid[0]])
-        p = R.T @ (log.cop[0, k, s] + off - (log.xpos[0, k, sole.bodyid[0]] + R @ sole.pos))
-        side = -1.0 if s == 0 else 1.0
-        margin = min(sim.SOLE_HALF_LENGTH - abs(p[0]), sim.SOLE_HALF_WIDTH - abs(p[1] - side * sim.SOLE_OUTBOARD))
-        n += margin < TIP_MARGIN
-    return n
+    # ZMP margin and time tipping, recomputed in NumPy from the log's CoP and foot poses
+    margin, edge = replay.support_margin(log, sim._model("johnny5")[0])
+    tipping = margin[0] < TIP_MARGIN
+    assert tipping.sum() > 0  # the open-loop support foot rolls onto its inner edge in SSP (README)
+    assert np.all(edge[0][tipping] == 1)  # a side edge, not the toe or heel
+    assert abs(float(out.time_tipping[0]) / sim.DT - tipping.sum()) <= 2
+    assert float(out.min_zmp_margin[0]) == pytest.approx(float(margin[0].min()), abs=1e-4)
 
 
 def test_nan_rollout_is_masked_and_neighbours_equal_unbatched(short):
