@@ -19,6 +19,7 @@ side. Entity layout of one rollout (all positions in the MuJoCo world frame, m):
     ft/{right,left}/{fx,fy,fz,tx,ty}/{true,meas,filtered}   F/T [N, N m], sensor frame (z down, loaded Fz > 0)
     imu/{roll,pitch,gyro_roll,gyro_pitch}/{true,meas,filtered}, imu/acc_{x,y,z}/{true,meas}
     zmp/{x,y}/{ref,preview,estimated,cop}, com/{x,y,z}/{com,cob,cob_ref}   plan frame (S_global)
+    zmp/support_margin                      support-foot CoP to sole edge in SSP [m] (support_margin)
     grf/{right,left}, torque/max_abs, joints/<joint>/{cmd,actual}
     corrections/{cob,rf,lf}/{dx,dy,dz,droll,dpitch,dyaw}, corrections/f_des/{right,left}_{fx,fy,fz}
     phase/{phase,robotis_phase}, landing/{right,left}/{status,detect}
@@ -568,6 +569,8 @@ def _log_rollout(rec, lg, root, label, y_shift, model, terrain=None, controller=
         S(f"zmp/{ax}/preview", np.asarray(ref.zmp_model, float)[:, j], color=_COLORS["preview"])
         S(f"zmp/{ax}/estimated", zmp_est_g[:, j], color=_COLORS["estimated"])
         S(f"zmp/{ax}/cop", cop_all[:, j], color=_COLORS["cop"])
+    margin, _ = support_margin(lg, model)  # SSP only (gaps elsewhere); 0 = the foot rolls on an edge
+    S("zmp/support_margin", np.where(np.isfinite(margin), margin, np.nan), color=_COLORS["cop"])
     for j, ax in enumerate("xyz"):
         S(f"com/{ax}/com", np.asarray(lg.com, float)[:, j], color=_COLORS["com"])
         S(f"com/{ax}/cob", np.asarray(lg.cob, float)[:, j], color=_COLORS["cob"])
