@@ -9,7 +9,8 @@ the ROBOTIS OPC ``balance_param.yaml`` gains) and ``thesis`` (the thesis balance
 its Appendix E defaults), all on the thesis GPG by default (``--gait``) so only the balance
 controller differs. One batch per
 controller mixes the scenarios (rollout i runs scenario i mod n) with per-rollout worlds from
-the noise spec. This is the baseline the tuning must beat.
+the noise spec. This is the baseline the tuning must beat. ``tipping[s]``: median
+``Outcome.time_tipping`` of the successful rollouts (SSP time the support foot rolled on a sole edge).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def main(argv=None) -> int:
     dev = jax.devices()[0]
     print(f"device {dev.platform}:{getattr(dev, 'device_kind', dev)}; noise {args.noise}; batch {args.batch} "
           f"per controller over {len(names)} scenarios")
-    hdr = f"{'controller':10} {'scenario':15} {'n':>5} {'success':>8} {'median margin[m]':>16} {'max impact[N]':>13} {'failures':>30}"
+    hdr = f"{'controller':10} {'scenario':15} {'n':>5} {'success':>8} {'median margin[m]':>16} {'max impact[N]':>13} {'tipping[s]':>10} {'failures':>30}"
     print(hdr)
     print("-" * len(hdr))
     res = []
@@ -62,13 +63,17 @@ def main(argv=None) -> int:
             o = {k: np.asarray(v)[sel] for k, v in out._asdict().items()}
             fails = {FAILURE_NAMES[int(c)]: int(np.sum(o["failure"] == c)) for c in np.unique(o["failure"]) if c}
             m = o["min_zmp_margin"][np.isfinite(o["min_zmp_margin"])]
+            ok = o["success"].astype(bool)
             row = dict(controller=ctrl, scenario=nm, n=int(sel.sum()), success_rate=float(o["success"].mean()),
                        median_min_zmp_margin_m=float(np.median(m)) if m.size else None,
-                       max_impact_N=float(o["peak_landing_fz"].max()), failures=fails, wall_s=wall)
+                       max_impact_N=float(o["peak_landing_fz"].max()),
+                       median_time_tipping_ok_s=float(np.median(o["time_tipping"][ok])) if ok.any() else None,
+                       failures=fails, wall_s=wall)
             res.append(row)
             mm = "n/a" if row["median_min_zmp_margin_m"] is None else f"{row['median_min_zmp_margin_m']:.4f}"
+            tip = "n/a" if row["median_time_tipping_ok_s"] is None else f"{row['median_time_tipping_ok_s']:.2f}"
             print(f"{ctrl:10} {nm:15} {row['n']:5d} {row['success_rate']:8.3f} {mm:>16} "
-                  f"{row['max_impact_N']:13.1f} {json.dumps(fails):>30}", flush=True)
+                  f"{row['max_impact_N']:13.1f} {tip:>10} {json.dumps(fails):>30}", flush=True)
         print(f"  ({ctrl}: {wall:.1f} s wall including compilation)", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(dict(device=str(dev), noise=args.noise, rows=res), indent=2))

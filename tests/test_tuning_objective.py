@@ -144,3 +144,16 @@ def test_invalid_candidates_rank_last_and_never_win():
 def test_metric_without_fail_value_needs_one():
     with pytest.raises(J.JobError, match=r"objective\.terms\[0\]\.metric = 'happiness'"):
         J.loads(LEX.format(mode="lexicographic", extra="").replace('metric = "success_rate"', 'metric = "happiness"'))
+
+
+def test_every_float_outcome_field_is_a_term_with_a_fail_value():
+    """A new Outcome metric is usable in a job without a hand-given fail value (time_tipping among them)."""
+    assert set(OBJ.FLOAT_FIELDS) - set(OBJ.MEASURED_ON_FAILURE) <= set(J.DEFAULT_FAIL_VALUE)
+    extra = '[[objective.terms]]\nmetric = "time_tipping"\ngoal = "min"\nweight = 1.0\nscale = 1.0\n'
+    job = _job(mode="weighted", extra=extra)
+    w = job.scenarios.rollout_weights()
+    # equal successes and margins: candidate 0 tips 2 s per rollout, candidate 1 0.5 s with one fall
+    o = _outcome([[1, 1, 1, 1], [1, 1, 1, 0]], [[0.01] * 4] * 2, time_tipping=[[2.0] * 4, [0.5, 0.5, 0.5, 0.3]])
+    fit = OBJ.evaluate(job, o, w)
+    assert np.isclose(fit.terms[0, 2], 2.0)
+    assert np.isclose(fit.terms[1, 2], 0.625 * 0.5 + 0.375 * J.DEFAULT_FAIL_VALUE["time_tipping"])
