@@ -141,7 +141,7 @@ def walk_yaw():
     out, log = _stand("robotis", [v[1] for v in vs], [v[2] for v in vs], None, "default_gait")
     rows = []
     print("default_gait, robotis BC, no faults: pelvis yaw and the CoB's end point")
-    print(f"{'gains':24} {'success':>7} {'max|yaw|[deg]':>13} {'end yaw[deg]':>12} {'end CoB x, y [m]':>17} {'Fz_R std standing[N]':>20}")
+    print(f"{'gains':24} {'success':>7} {'max|yaw|[deg]':>13} {'end yaw[deg]':>12} {'end CoB x, y [m]':>17} {'Fz_R std standing[N]':>20} {'tipping[s]':>10}")
     for i, (name, _, s) in enumerate(vs):
         q = np.asarray(log.qpos[i])[np.asarray(log.alive[i], bool)]
         w, x, y, z = q[:, 3:7].T
@@ -149,9 +149,10 @@ def walk_yaw():
         cob = np.asarray(log.cob[i])[np.asarray(log.alive[i], bool)]
         fz = float(np.asarray(log.grf[i])[:180, 0].std())  # the 1.5 s stand before the first step
         rows.append(dict(gains=name, ankle_kp_scale=s, success=bool(out.success[i]), max_abs_yaw_deg=float(np.abs(yaw).max()),
-                         end_yaw_deg=float(yaw[-1]), end_cob=[float(cob[-1, 0]), float(cob[-1, 1])], fz_r_std_standing_N=fz))
+                         end_yaw_deg=float(yaw[-1]), end_cob=[float(cob[-1, 0]), float(cob[-1, 1])], fz_r_std_standing_N=fz,
+                         time_tipping_s=float(out.time_tipping[i])))
         print(f"{name:24} {str(rows[-1]['success']):>7} {np.abs(yaw).max():13.2f} {yaw[-1]:12.2f} "
-              f"{cob[-1, 0]:8.3f} {cob[-1, 1]:+8.3f} {fz:20.0f}")
+              f"{cob[-1, 0]:8.3f} {cob[-1, 1]:+8.3f} {fz:20.0f} {out.time_tipping[i]:10.2f}")
     return rows
 
 
