@@ -13,6 +13,10 @@ support foot's CoP margin (:func:`jaxwalk.replay.support_margin`), which edge is
 side), the lateral CoP position against the sole centre, and the lateral sway of the CoB and the
 whole-body CoM over the support foot. ``Outcome.time_tipping`` counts the ticks within
 ``TIP_MARGIN`` of an edge: the contact CoP cannot leave the sole, so the foot rolls on that edge.
+
+Part 3 (MJX, open loop, no faults): the ROBOTIS hip-roll feedforward ``hip_roll_swap_angle_rad``
+(ROBOTIS_STACK §4: the support hip roll gets +angle at mid-SSP), the stack's own knob against
+the support hip's sag, swept over 0..0.03 rad: does it keep the open-loop foot off its inner edge?
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 OFFSETS = (-0.004, -0.002, -0.001, 0.0, 0.001, 0.002, 0.004)  # rad, ankle pitch servo offset
+SWAP_VALUES = (0.0, 0.005, 0.01, 0.02, 0.03)  # rad, hip_roll_swap_angle_rad
 
 
 def static_cop(offsets=OFFSETS, settle_s: float = 2.0):
@@ -92,6 +97,24 @@ def walk_stats(scenario: str, controller: str):
                 com_lateral_m=lateral(lg.com[0][:, 1]))
 
 
+def swap_sweep(scenario: str, values=SWAP_VALUES):
+    import jax.numpy as jnp
+
+    from jaxwalk import replay, sim
+
+    pb = sim.broadcast_params(sim.default_params("open_loop"), len(values))
+    pb = pb._replace(balance=pb.balance._replace(hip_roll_swap_angle_rad=jnp.asarray(values, jnp.float32)))
+    out, lg, _ = sim.simulate(scenario, controller="open_loop", noise="none", batch=len(values), params=pb, log=True)
+    margin, _ = replay.support_margin(lg, sim._model("johnny5")[0])
+    rows = []
+    for i, v in enumerate(values):
+        ok = np.isfinite(margin[i])
+        rows.append(dict(hip_roll_swap_angle_rad=float(v), success=bool(out.success[i]),
+                         time_tipping_s=float(out.time_tipping[i]), median_margin_m=float(np.median(margin[i][ok])),
+                         max_tilt_rad=float(out.max_tilt[i])))
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="default_gait")
@@ -121,8 +144,15 @@ def main(argv=None) -> int:
         print(f"{c:10} {'yes' if w['success'] else 'no':>3} {w['ssp_s']:7.2f} {w['time_tipping_s']:10.2f} {side:>9} "
               f"{1e3 * w['min_margin_m']:14.2f} {1e3 * w['median_margin_m']:17.1f} {1e3 * w['cop_lateral_m']:11.1f} "
               f"{1e3 * w['cob_lateral_m']:11.1f} {1e3 * w['com_lateral_m']:11.1f}", flush=True)
+    print(f"\npart 3: {args.scenario}, open loop, no faults, ROBOTIS hip-roll feedforward swept")
+    print(f"{'hip_roll_swap[rad]':>18} {'ok':>3} {'tipping[s]':>10} {'median margin[mm]':>17} {'max tilt[rad]':>13}")
+    swaps = swap_sweep(args.scenario)
+    for r in swaps:
+        print(f"{r['hip_roll_swap_angle_rad']:18.3f} {'yes' if r['success'] else 'no':>3} {r['time_tipping_s']:10.2f} "
+              f"{1e3 * r['median_margin_m']:17.1f} {r['max_tilt_rad']:13.3f}", flush=True)
     if args.json:
-        Path(args.json).write_text(json.dumps(dict(static=st, cop_slope_m_per_rad=float(slope), walks=walks), indent=2))
+        Path(args.json).write_text(json.dumps(dict(static=st, cop_slope_m_per_rad=float(slope), walks=walks,
+                                                   hip_roll_swap=swaps), indent=2))
     return 0
 
 
