@@ -274,7 +274,8 @@ def support_margin(log, model=None, min_load: float = 50.0):
     metric (``Outcome.min_zmp_margin`` / ``time_tipping``): in the SSP, with the support sole
     loaded above ``min_load`` N, the signed distance (m, > 0 inside) of its true CoP to the sole
     rectangle's edge in the sole frame; +inf elsewhere. Returns ``(margin (..., T), edge (..., T))``
-    with ``edge`` 0 where the nearest edge is the toe or heel, 1 where it is a side.
+    with ``edge`` 0 where the nearest edge is the toe or heel, 1 where it is a side. Ticks after a
+    failure (frozen state) are included: mask them with ``log.alive``, as the in-loop metric does.
 
     The CoP comes back to the world through :func:`world_offset`; the sole frame is the
     ``*_sole`` site of the foot body at the logged foot pose.
