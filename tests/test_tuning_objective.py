@@ -152,7 +152,7 @@ def test_every_float_outcome_field_is_a_term_with_a_fail_value():
     extra = '[[objective.terms]]\nmetric = "time_tipping"\ngoal = "min"\nweight = 1.0\nscale = 1.0\n'
     job = _job(mode="weighted", extra=extra)
     w = job.scenarios.rollout_weights()
-    # equal successes and margins: candidate 0 tips 2 s per rollout, candidate 1 0.5 s with one fall
+    # equal margins: candidate 0 tips 2 s in every rollout, candidate 1 0.5 s but its last rollout falls
     o = _outcome([[1, 1, 1, 1], [1, 1, 1, 0]], [[0.01] * 4] * 2, time_tipping=[[2.0] * 4, [0.5, 0.5, 0.5, 0.3]])
     fit = OBJ.evaluate(job, o, w)
     assert np.isclose(fit.terms[0, 2], 2.0)
