@@ -1,4 +1,4 @@
-"""The reality-check suite on the spring and the Dynamixel servo models, side by side.
+"""The reality-check suite on the servo x sole models (``jaxwalk.reality.MODELS``), side by side.
 
     python experiments/reality_check.py [--models spring,dynamixel] [--json FILE] [--out FILE]
 
@@ -30,7 +30,7 @@ def main(argv=None) -> int:
         res[m] = reality.run(m, progress=lambda s: print(s, flush=True))
     dev = jax.devices()[0]
     text = (f"reality checks, device {dev.platform}, {time.perf_counter() - t0:.0f} s wall; no faults; "
-            f"servo models: {', '.join(res)}\n" + reality.table(res))
+            f"models (servo[+rubber sole]): {', '.join(res)}\n" + reality.table(res))
     print(text)
     Path(args.out).write_text(text + "\n")
     if args.json:

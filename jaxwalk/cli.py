@@ -230,11 +230,12 @@ def _cmd_simulate(args) -> int:
         print(f"  simulated {done}/{total} rollouts", flush=True)
 
     print(f"simulate {args.scenario}: controller {args.controller}, noise {args.noise}, batch {args.batch}, "
-          f"seed {args.seed}, servo {args.servo}", flush=True)
+          f"seed {args.seed}, servo {args.servo}, sole {args.sole}", flush=True)
     t0 = time.perf_counter()
     outcome, log, info = sim.simulate(args.scenario, controller=args.controller, noise=args.noise, batch=args.batch,
                                       seed=args.seed, params=params, gait_variant=args.gait, log=bool(args.rrd),
-                                      chunk=args.chunk, progress=progress, servo=args.servo)
+                                      chunk=args.chunk, progress=progress, servo=args.servo,
+                                      sole=args.sole)
     wall = time.perf_counter() - t0
     rec = sim.summary(outcome, info, args.scenario, args.batch)
     rec["wall_seconds"], rec["wall_scope"] = wall, WALL_SCOPE
@@ -304,12 +305,12 @@ def _cmd_cache(args) -> int:
 
 
 def _cmd_reality(args) -> int:
-    from jaxwalk import reality, sim
+    from jaxwalk import reality
 
     models = args.model.split(",")
-    bad = [m for m in models if m not in sim.SERVOS]
+    bad = [m for m in models if m not in reality.MODELS]
     if bad:
-        print(f"jaxwalk reality: unknown model {bad[0]!r}; expected one of {', '.join(sim.SERVOS)}", file=sys.stderr)
+        print(f"jaxwalk reality: unknown model {bad[0]!r}; expected one of {', '.join(reality.MODELS)}", file=sys.stderr)
         return 2
     if args.json:
         try:
@@ -342,6 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", default="none", choices=("none", "thesis"))
     p.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"),
                    help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
+    p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
+                   help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")
     p.add_argument("--gait", default=None, choices=("robotis", "thesis"),
                    help="GPG variant (default: robotis for the robotis controller, thesis otherwise)")
     p.add_argument("--batch", type=int, default=1)
@@ -386,7 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clear", action="store_true", help="delete the cache folder")
     p.set_defaults(func=_cmd_cache)
     p = sub.add_parser("reality", help="the reality checks: what the thesis saw the real robot do, on a model variant")
-    p.add_argument("--model", default="spring", help="servo model(s), comma-separated: spring, dynamixel, dynamixel_soft")
+    p.add_argument("--model", default="spring", help="model(s), comma-separated: servo[+sole], e.g. spring (the old "
+                   "model: ideal springs, rigid sole), dynamixel_soft+sole (jaxwalk.reality.MODELS)")
     p.add_argument("--json", metavar="OUT")
     p.set_defaults(func=_cmd_reality)
     return ap

@@ -68,6 +68,7 @@ class ModelErrors(NamedTuple):
     kv_scale: Array  # (12,)
     torque_scale: Array  # (12,) factor on actuator_forcerange
     friction: Array  # () sliding friction of soles, floor, terrain
+    sole_stiffness_scale: Array  # () factor on the rubber sole's pitch/roll stiffness and damping
 
 
 class Pushes(NamedTuple):
@@ -139,6 +140,9 @@ class ModelSpec(NamedTuple):
     # The Gazebo-derived 8000-10000 N m/rad rocks under Table E.7's torque gains, which the real
     # robot ran: its ankle is likely <= 1/4 as stiff (README, rocking finding).
     ankle_kp_scale: Optional[Range] = None
+    # rubber sole stiffness factor (assumption, assets/thormang3/build_mjcf.py: 1e6 N/m per foot is a guess
+    # within 3x either way); damping scales with it. No effect on the rigid sole.
+    sole_stiffness_scale: Range = (0.33, 3.0)
 
 
 class TerrainSpec(NamedTuple):
@@ -195,7 +199,8 @@ def none_spec(terrain: TerrainSpec = TerrainSpec(height_error=0.0, x_error=0.0))
         imu_acc_bias=0.0, imu_drift_rate=(0.0,) * 3, imu_drift_rw=0.0,
         joint_offset_to_encoder=True, latency=(0, 0), breakdown_prob=0.0)
     model = ModelSpec(mass_total=None, link_mass_scale=one, com_offset=(0.0,) * 3,
-                      joint_offset=0.0, kp_scale=one, kv_scale=one, torque_scale=one, friction=one)
+                      joint_offset=0.0, kp_scale=one, kv_scale=one, torque_scale=one, friction=one,
+                      sole_stiffness_scale=one)
     return WorldSpec(sensor=sensor, model=model, terrain=terrain._replace(height_error=0.0, x_error=0.0),
                      pushes=PushSpec(prob=0.0))
 
@@ -279,7 +284,16 @@ def sample_model_errors(spec: ModelSpec, key, model) -> ModelErrors:
         joint_offset=_sym(k[3], spec.joint_offset, (N_LEG_JOINTS,)),
         kp_scale=kp, kv_scale=kv,
         torque_scale=_u(k[6], spec.torque_scale, (N_LEG_JOINTS,)),
-        friction=_u(k[7], spec.friction))
+        friction=_u(k[7], spec.friction),
+        # own stream (fold_in), so the other draws are unchanged; log-uniform over the factor range
+        sole_stiffness_scale=jnp.exp(_u(jax.random.fold_in(key, 9), tuple(np.log(spec.sole_stiffness_scale)))))
+
+
+def sole_dofs(model) -> Tuple[np.ndarray, np.ndarray]:
+    """(joint ids, dof addresses) of the rubber sole's hinges; empty for the rigid sole."""
+    names = S._names(model, "jnt")
+    jid = np.array([i for i, n in enumerate(names) if n.endswith(("_sole_pitch", "_sole_roll"))], int)
+    return jid, (np.asarray(model.jnt_dofadr)[jid].astype(int) if jid.size else jid)
 
 
 def sample_sensor_params(spec: SensorSpec, key, model, errors: ModelErrors) -> S.SensorParams:
@@ -287,10 +301,9 @@ def sample_sensor_params(spec: SensorSpec, key, model, errors: ModelErrors) -> S
     rollout's true masses (``errors``)."""
     base = S.sensor_params()  # defaults (amplitude vectors)
     k = jax.random.split(key, 20)
-    fid = np.array([S._body_id(model, n) for n in S.FOOT_BODIES])
     bm = jnp.asarray(model.body_mass)
-    foot_mass = bm[fid] * errors.link_mass_scale[fid - 2]
-    air_true = S.ft_air_wrench(foot_mass, jnp.asarray(model.body_ipos)[fid])
+    bm = bm * jnp.concatenate([jnp.ones(2, bm.dtype), errors.link_mass_scale.astype(bm.dtype)])
+    air_true = S.ft_air_wrench(*S.foot_inertials(model, bm))
     g = -float(np.asarray(model.opt.gravity)[2]) if hasattr(model, "opt") else 9.81
     if spec.ft_calibrate:
         scale = S.ft_calibration_scale(spec.ft_calib_mass, errors.mass_total * g,
@@ -451,9 +464,15 @@ def model_error_fields(model, errors: ModelErrors) -> dict:
     fr = _set(xp, fr, slice(0, N_LEG_JOINTS), fr[:N_LEG_JOINTS] * xp.asarray(errors.torque_scale)[:, None])
     gid = _contact_geom_ids(model)
     fric = _set(xp, xp.asarray(model.geom_friction), (gid, 0), errors.friction)
+    jid, did = sole_dofs(model)
+    stiff, damp = xp.asarray(model.jnt_stiffness), xp.asarray(model.dof_damping)
+    if jid.size:
+        stiff = _set(xp, stiff, jid, stiff[jid] * errors.sole_stiffness_scale)
+        damp = _set(xp, damp, did, damp[did] * errors.sole_stiffness_scale)
     out = dict(body_mass=m, body_inertia=xp.asarray(model.body_inertia) * ratio[:, None],
                body_ipos=ipos, body_subtreemass=xp.asarray(A) @ m, actuator_gainprm=gain,
-               actuator_biasprm=bias, actuator_forcerange=fr, geom_friction=fric)
+               actuator_biasprm=bias, actuator_forcerange=fr, geom_friction=fric,
+               jnt_stiffness=stiff, dof_damping=damp)
     return {k: (v.astype(getattr(model, k).dtype) if xp is not np else np.asarray(v, dt))
             for k, v in out.items()}
 
@@ -493,7 +512,8 @@ def batch_models(model, worlds: WorldParams):
 def model_in_axes(model):
     """The ``in_axes`` tree of :func:`batch_models` without building the batch."""
     keys = ("body_mass", "body_inertia", "body_ipos", "body_subtreemass", "actuator_gainprm",
-            "actuator_biasprm", "actuator_forcerange", "geom_friction", "geom_pos", "geom_size",
+            "actuator_biasprm", "actuator_forcerange", "geom_friction", "jnt_stiffness", "dof_damping",
+            "geom_pos", "geom_size",
             "geom_quat", "geom_rbound", "geom_aabb")
     return jax.tree.map(lambda _: None, model).tree_replace({k: 0 for k in keys})
 

@@ -17,7 +17,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from jaxwalk import gait
+from jaxwalk import gait, robot
 from jaxwalk.params import as_arrays, default_params
 
 DT = 0.008
@@ -89,26 +89,42 @@ def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0):
     return jax.tree.map(np.asarray, out), jax.tree.map(np.asarray, log)
 
 
-def simulate_all(servo: str, progress=None) -> dict:
-    """Every rollout the checks need, for one servo model: ``{label: (Outcome row, Log row)}``."""
+# model name -> (servo, sole). The old model is "spring" (ideal spring servos, rigid sole).
+MODELS = {
+    "spring": ("spring", "rigid"), "dynamixel": ("dynamixel", "rigid"), "dynamixel_soft": ("dynamixel_soft", "rigid"),
+    "spring+sole": ("spring", "rubber"), "dynamixel+sole": ("dynamixel", "rubber"),
+    "dynamixel_soft+sole": ("dynamixel_soft", "rubber"),
+}
+
+
+def model_of(name: str):
+    """(servo, sole) of a reality-check model name; ValueError names the value and the choices."""
+    if name not in MODELS:
+        raise ValueError(f"model {name!r}: expected one of {', '.join(MODELS)}")
+    return MODELS[name]
+
+
+def simulate_all(name: str, progress=None) -> dict:
+    """Every rollout the checks need, for one model (:data:`MODELS`): ``{label: (Outcome row, Log row)}``."""
     from jaxwalk import sim
 
-    model, mx = sim._model("johnny5")
+    servo, sole = model_of(name)
+    model, mx = sim._model("johnny5", sole)
     plans, gains = _plans(), _gains()
     say = progress or (lambda msg: None)
     res = {}
     rob = [(lab, plans[pl], gains[g]) for lab, pl, g in _ROBOTIS_RUNS]
-    say(f"reality [{servo}]: ROBOTIS controller, {len(rob)} rollouts (compiling the closed loop first)")
+    say(f"reality [{name}]: ROBOTIS controller, {len(rob)} rollouts (compiling the closed loop first)")
     out, log = _batch(rob, "robotis", sim.controller_gait("robotis"), servo, model, mx)
     for i, (lab, _, _) in enumerate(rob):
         res[lab] = (_row(out, i), _row(log, i))
-    say(f"reality [{servo}]: ROBOTIS controller without the swap motion")
+    say(f"reality [{name}]: ROBOTIS controller without the swap motion")
     import dataclasses
 
     g_noswap = dataclasses.replace(sim.controller_gait("robotis"), cob_swap=False)
     out, log = _batch([("walk_opc_noswap", plans["default_gait"], gains["opc"])], "robotis", g_noswap, servo, model, mx)
     res["walk_opc_noswap"] = (_row(out, 0), _row(log, 0))
-    say(f"reality [{servo}]: ZMP estimation while the CoB is moved (thesis controller, loops off)")
+    say(f"reality [{name}]: ZMP estimation while the CoB is moved (thesis controller, loops off)")
     th = default_params("thesis_start")
     zero_bp = default_params("zero").balance
     th0 = th._replace(balance=zero_bp, thesis=th.thesis._replace(dsp_fz_p=0.0, impact_d=0.0, impact_k=0.0, zmp_p=0.0),
@@ -203,7 +219,7 @@ def _knee_lag(res):
         r = lg.ref
         ssp = (r.t >= r.ssp_start) & (r.t < r.ssp_end) & (r.moving_foot != 0)
         sup = np.where(r.moving_foot == 2, 3, 9)  # the support knee: right (3) while the left swings
-        e = np.abs(lg.q_cmd[np.arange(len(sup)), sup] - lg.qpos[np.arange(len(sup)), 7 + sup])
+        e = np.abs(lg.q_cmd[np.arange(len(sup)), sup] - lg.qpos[np.arange(len(sup)), robot.leg_qpos_cols(lg.qpos.shape[-1])[sup]])
         return float(np.mean(e[ssp])) if ssp.any() else 0.0
     a, b = lag("walk_opc_noswap"), lag("walk_opc")
     return f"support knee lag in SSP: {np.degrees(a):.2f} deg without swap, {np.degrees(b):.2f} deg with", \
@@ -252,10 +268,10 @@ CHECKS = (
 )
 
 
-def run(servo: str, progress=None) -> list:
-    """Simulate and evaluate every check on one servo model: ``[{id, section, observation, threshold,
-    measured, passed}]``."""
-    res = simulate_all(servo, progress)
+def run(name: str, progress=None) -> list:
+    """Simulate and evaluate every check on one model (:data:`MODELS`): ``[{id, section, observation,
+    threshold, measured, passed}]``."""
+    res = simulate_all(name, progress)
     out = []
     for c in CHECKS:
         measured, passed = c.evaluate(res)
@@ -273,7 +289,7 @@ def table(results: dict) -> str:
         lines.append(f"    pass if: {c.threshold}")
         for m in models:
             r = results[m][k]
-            lines.append(f"    {m:14} {'PASS' if r['passed'] else 'FAIL'}  {r['measured']}")
+            lines.append(f"    {m:19} {'PASS' if r['passed'] else 'FAIL'}  {r['measured']}")
     for m in models:
         lines.append(f"{m}: {sum(r['passed'] for r in results[m])} of {len(CHECKS)} checks pass")
     return "\n".join(lines)

@@ -583,9 +583,12 @@ def _log_rollout(rec, lg, root, label, y_shift, model, terrain=None, controller=
         S(f"grf/{side}", grf[:, s], color=_RIGHT if s == 0 else _LEFT)
     S("torque/max_abs", np.max(np.abs(np.asarray(lg.torque, float)), axis=1))
     qpos, qcmd = np.asarray(lg.qpos, float), np.asarray(lg.q_cmd, float)
+    from jaxwalk.robot import leg_qpos_cols  # NumPy only
+
+    legs = leg_qpos_cols(qpos.shape[1])
     for j, jn in enumerate(LEG_JOINTS):
         S(f"joints/{jn}/cmd", qcmd[:, j], color=_COLORS["cmd"])
-        S(f"joints/{jn}/actual", qpos[:, 7 + j], color=_COLORS["actual"])
+        S(f"joints/{jn}/actual", qpos[:, legs[j]], color=_COLORS["actual"])
     for grp, arr in (("cob", d.cob_adj), ("rf", d.rf_adj), ("lf", d.lf_adj)):
         arr = np.asarray(arr, float)
         for j, nm in enumerate(ADJ_NAMES):

@@ -2,8 +2,9 @@
 
 The kinematics (IK/FK, joint order, ROBOTIS constants) lives in :mod:`jaxwalk.kinematics` and is
 re-exported here. MuJoCo's joint, actuator and ``jointpos`` sensor order of the leg joints is the
-ROBOTIS order, so ``qpos[7:19]``, ``ctrl[0:12]`` and ``Measurements.joint_pos`` all index
-``LEG_JOINTS`` directly.
+ROBOTIS order, so ``ctrl[0:12]`` and ``Measurements.joint_pos`` index ``LEG_JOINTS`` directly. In qpos the
+rubber sole's two joints follow each leg (r leg, r sole, l leg, l sole): ``leg_qpos_adr(model)`` and
+``leg_dof_adr(model)`` give the legs' addresses for either sole.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ ASSETS_DIR = Path(os.environ.get("JAXWALK_ASSETS", Path(__file__).resolve().pare
 # DYNAMIXEL PRO continuous torque ratings [N m], ROBOTIS order (H54-100 hip yaw, H54-200 others); the
 # model's actuator forcerange is the peak torque (assets/thormang3/build_mjcf.py explains both).
 CONTINUOUS_TORQUE = np.array([24.8, 44.7, 44.7, 44.7, 44.7, 44.7] * 2)
-QPOS_LEGS = slice(7, 19)  # leg joints in qpos (after the 7 free-joint coordinates)
-QVEL_LEGS = slice(6, 18)
+SOLES = ("rubber", "rigid")  # the foot's sole model (assets/thormang3/build_mjcf.py); rigid = the old sole
+SOLE_JOINTS = ("r_sole_pitch", "r_sole_roll", "l_sole_pitch", "l_sole_roll")
 # sensordata layout (assets/thormang3/build_mjcf.py writes the sensors in this order)
 SENSOR_LAYOUT = {
     "r_foot_force": slice(0, 3), "r_foot_torque": slice(3, 6),
@@ -46,8 +47,58 @@ def model_path(variant: str = "johnny5") -> Path:
     return path
 
 
-def load_model(variant: str = "johnny5", terrain=None):
+def _joint_ids(model, joints) -> np.ndarray:
+    from jaxwalk.sensors import _names
+
+    names = _names(model, "jnt")
+    return np.array([names.index(j) for j in joints])
+
+
+def leg_qpos_adr(model) -> np.ndarray:
+    """qpos addresses of the 12 leg joints in ROBOTIS order (static int array; MjModel or mjx.Model)."""
+    return np.asarray(model.jnt_qposadr)[_joint_ids(model, LEG_JOINTS)]
+
+
+def leg_dof_adr(model) -> np.ndarray:
+    """qvel addresses of the 12 leg joints in ROBOTIS order (static int array; MjModel or mjx.Model)."""
+    return np.asarray(model.jnt_dofadr)[_joint_ids(model, LEG_JOINTS)]
+
+
+# qpos columns of the legs by model size (nq): rubber sole r leg, r sole, l leg, l sole; rigid: legs only.
+# load_model checks these against the compiled model.
+_LEG_QPOS_BY_NQ = {23: np.r_[7:13, 15:21], 19: np.r_[7:19]}
+
+
+def leg_qpos_cols(nq: int) -> np.ndarray:
+    """Leg columns of a logged qpos (width ``nq``) in ROBOTIS order."""
+    if nq not in _LEG_QPOS_BY_NQ:
+        raise ValueError(f"qpos width {nq}: expected one of {sorted(_LEG_QPOS_BY_NQ)} (rubber / rigid sole)")
+    return _LEG_QPOS_BY_NQ[nq]
+
+
+def sole_of(model) -> str:
+    """``"rubber"`` if the model has the rubber sole's joints, else ``"rigid"``."""
+    return "rubber" if int(model.njnt) > 1 + len(LEG_JOINTS) else "rigid"
+
+
+def _rigid_sole(xml: str) -> str:
+    """The MJCF with the rubber sole's hinges removed (the sole plate welded to the foot) and the
+    keyframe's qpos without their four coordinates."""
+    import re
+
+    xml, n = re.subn(r'\s*<joint name="[rl]_sole_(pitch|roll)"[^>]*/>', "", xml)
+    assert n == 4, n
+    m = re.search(r'(<key name="init" qpos=")([^"]*)(")', xml)
+    q = m.group(2).split()
+    assert len(q) == 23, len(q)
+    q = q[:13] + q[15:21]
+    return xml[:m.start(2)] + " ".join(q) + xml[m.end(2):]
+
+
+def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
     """The MuJoCo C model of a variant, with its sensor layout checked.
+
+    ``sole``: ``"rubber"`` (the compliant sole of build_mjcf.py) or ``"rigid"`` (its hinges removed).
 
     ``terrain``: a :class:`jaxwalk.terrain.Terrain` (pos (8,3), size (8,3), quat (8,4)) compiled into
     the model. MuJoCo C bounds the world body's geoms once, at compile time, so boxes moved later
@@ -58,7 +109,11 @@ def load_model(variant: str = "johnny5", terrain=None):
 
     import mujoco
 
+    if sole not in SOLES:
+        raise ValueError(f"sole={sole!r}: expected one of {SOLES}")
     xml = model_path(variant).read_text()
+    if sole == "rigid":
+        xml = _rigid_sole(xml)
     if terrain is not None:
         pos, size, quat = (np.asarray(a, np.float64) for a in terrain)
         for k in range(pos.shape[0]):
@@ -67,15 +122,14 @@ def load_model(variant: str = "johnny5", terrain=None):
                    f'quat="{" ".join(f"{v:.9g}" for v in quat[k])}"')
             xml, n = re.subn(rf'name="terrain_{k}" class="terrain" pos="[^"]*" size="[^"]*"', new, xml)
             assert n == 1, k
-    model = mujoco.MjModel.from_xml_string(xml, assets=None) if terrain is not None else \
-        mujoco.MjModel.from_xml_path(str(model_path(variant)))
+    model = mujoco.MjModel.from_xml_string(xml, assets=None)
     for name, sl in SENSOR_LAYOUT.items():
         if name == "joint_pos":
             adr = model.sensor(f"{LEG_JOINTS[0]}_pos").adr[0]
         else:
             adr = model.sensor(name).adr[0]
         assert adr == sl.start, (name, adr, sl)
-    assert tuple(model.joint(i + 1).name for i in range(12)) == LEG_JOINTS
+    assert np.array_equal(leg_qpos_adr(model), leg_qpos_cols(model.nq)), (model.nq, leg_qpos_adr(model))
     assert tuple(model.actuator(i).name for i in range(12)) == LEG_JOINTS
     return model
 
@@ -88,9 +142,9 @@ def put_model(model):
 
 
 def mass_above_ft(model) -> float:
-    """Mass [kg] carried by the two F/T sensors: everything but the two foot links."""
+    """Mass [kg] carried by the two F/T sensors: everything but the two foot links (with their soles)."""
     total = float(np.sum(model.body_mass))
-    feet = sum(float(model.body(f"{s}_leg_foot_link").mass[0]) for s in ("r", "l"))
+    feet = sum(float(model.body_subtreemass[model.body(f"{s}_leg_foot_link").id]) for s in ("r", "l"))
     return total - feet
 
 

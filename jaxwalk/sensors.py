@@ -166,9 +166,7 @@ def sensor_params(model=None, **overrides) -> SensorParams:
     """
     f = np.float32
     if model is not None:
-        fid = [_body_id(model, n) for n in FOOT_BODIES]
-        bm, bi = np.asarray(model.body_mass), np.asarray(model.body_ipos)
-        air = ft_air_wrench(bm[fid], bi[fid])
+        air = ft_air_wrench(*foot_inertials(model, np.asarray(model.body_mass)))
     else:
         air = np.zeros((2, 6))
     amp = np.array([20.0, 20.0, 50.0, 5.0, 5.0, 2.0])
@@ -399,6 +397,24 @@ def _names(model, kind: str):
     adr = np.asarray(getattr(model, f"name_{kind}adr"))
     raw = model.names if isinstance(model.names, (bytes, bytearray)) else bytes(np.asarray(model.names))
     return [raw[a:raw.index(b"\0", a)].decode() for a in adr]
+
+
+def foot_inertials(model, body_mass):
+    """(mass (2,), CoM (2, 3) in the foot frame) of what each F/T sensor carries: the foot link
+    and, with the rubber sole, its sole plate (at rest: the plate's hinges at 0). ``body_mass``
+    (nbody,) may carry a rollout's mass errors (NumPy or JAX)."""
+    xp = jnp if isinstance(body_mass, jax.Array) else np
+    bm, ipos, bpos = body_mass, np.asarray(model.body_ipos), np.asarray(model.body_pos)
+    names = _names(model, "body")
+    ms, cs = [], []
+    for side, foot in zip("rl", FOOT_BODIES):
+        ids = [names.index(foot)] + ([names.index(f"{side}_sole_plate")] if f"{side}_sole_plate" in names else [])
+        pos = [ipos[ids[0]]] + [bpos[i] + ipos[i] for i in ids[1:]]  # plate: child of the foot, unrotated
+        m = [bm[i] for i in ids]
+        mt = sum(m)
+        ms.append(mt)
+        cs.append(sum(mi * xp.asarray(p) for mi, p in zip(m, pos)) / mt)
+    return xp.stack(ms), xp.stack(cs)
 
 
 def _body_id(model, name: str) -> int:

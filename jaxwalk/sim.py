@@ -175,7 +175,6 @@ def _quat_rot(q, v):
     return v + 2.0 * jnp.cross(u, jnp.cross(u, v) + w * v)
 
 
-Q_LEGS, V_LEGS = slice(7, 19), slice(6, 18)  # qpos / qvel of the 12 leg joints (actuator order = ROBOTIS order)
 
 
 def dynamixel_model(m, errors, variant: str = "dynamixel"):
@@ -252,7 +251,8 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
     ref0 = jax.tree.map(lambda x: x[0], ref_r)
     true0 = robot.true_measurements(d.sensordata, 0.0)
     c_state = balance.init_state(params, ref=ref0, meas=true0, q0=q_key)
-    sv0 = (SV.servo_init(qpos0[Q_LEGS], jnp), q_key[:SV.N]) if dyn else None  # servo state, goal on the bus
+    q_legs, v_legs = robot.leg_qpos_adr(mx), robot.leg_dof_adr(mx)  # static: the sole's joints sit between the legs
+    sv0 = (SV.servo_init(qpos0[q_legs], jnp), q_key[:SV.N]) if dyn else None  # servo state, goal on the bus
     infeasible = jnp.asarray(ref_g.infeasible[0], bool)
 
     lim = m.actuator_forcerange[:, 1]
@@ -285,7 +285,7 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
 
             def substep(_, c):
                 dd, ss = c
-                ss, tau = SV.servo_step(ss, goal, dd.qpos[Q_LEGS], dd.qvel[V_LEGS], sp, m.opt.timestep, off)
+                ss, tau = SV.servo_step(ss, goal, dd.qpos[q_legs], dd.qvel[v_legs], sp, m.opt.timestep, off)
                 return mjx.step(m, dd.replace(ctrl=dd.ctrl.at[:SV.N].set(tau.astype(f32)))), ss
 
             d_new, sv_new = jax.lax.fori_loop(0, cfg.n_substeps, substep,
@@ -485,16 +485,16 @@ def _cycled(order, spec, seed, model, n_steps, t_end):
 _MODELS = {}
 
 
-def _model(variant: str):
-    if variant not in _MODELS:
-        m = robot.load_model(variant)
-        _MODELS[variant] = (m, robot.put_model(m))
-    return _MODELS[variant]
+def _model(variant: str, sole: str = "rubber"):
+    if (variant, sole) not in _MODELS:
+        m = robot.load_model(variant, sole=sole)
+        _MODELS[variant, sole] = (m, robot.put_model(m))
+    return _MODELS[variant, sole]
 
 
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
-             servo: str = "spring"):
+             servo: str = "spring", sole: str = "rubber"):
     """Tuning evaluator (``tuning.evaluators.sim_evaluator``): every candidate on the same rollouts.
 
     ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: a
@@ -515,7 +515,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
 
     from tuning.scenarios import world_spec
 
-    model, mx = _model(robot)
+    model, mx = _model(robot, sole)
     entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
     scen, n_ticks, _ = build_rollouts(entries, key, model)
     cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo)
@@ -628,7 +628,7 @@ def broadcast_params(params, n: int):
 
 def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0, params=None,
              gait_variant=None, log=False, model=None, chunk=None, progress=None, n_ticks=None, startup=None,
-             servo="spring"):
+             servo="spring", sole="rubber"):
     """Run ``batch`` rollouts; returns ``(Outcome as NumPy, Log or None, info dict)``.
 
     ``params``: a :class:`jaxwalk.params.Params` (broadcast to the batch) or one with a leading
@@ -636,14 +636,15 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     is reported after each chunk through ``progress(done, total)``). ``n_ticks``: simulate only the
     first ``n_ticks`` 8 ms ticks of the plan (default: the whole plan). ``startup``: s of start-up
     before the plan (default :attr:`SimConfig.startup`, the robot's 2 s blend). ``servo``: ``"spring"`` or
-    ``"dynamixel"`` (:attr:`SimConfig.servo`). ``info["scenarios"]`` is the
+    ``"dynamixel"`` (:attr:`SimConfig.servo`). ``sole``: ``"rubber"`` or ``"rigid"``
+    (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
     Scenario batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
     """
     import jax
 
     from jaxwalk import params as P
 
-    model, mx = _model("johnny5") if model is None else (model, robot.put_model(model))
+    model, mx = _model("johnny5", sole) if model is None else (model, robot.put_model(model))
     scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
         raise ValueError(f"n_ticks={n_ticks}: must be in [1, {plan_ticks}] (the plan's ticks)")
@@ -678,6 +679,7 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     outcome = jax.tree.map(cat, *outs)
     lg = jax.tree.map(cat, *logs) if log else None
     info = dict(n_ticks=n_ticks, sim_seconds=n_ticks * DT + cfg.startup, startup=cfg.startup, servo=cfg.servo,
+                sole=robot.sole_of(model),
                 wall_seconds=wall, names=names,
                 devices=[str(d) for d in jax.devices()], controller=controller, noise=noise, cfg=cfg,
                 scenarios=jax.device_get(scen))
@@ -709,7 +711,7 @@ def summary(outcome: Outcome, info: dict, scenario: str, batch: int) -> dict:
 
 
 def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controller: str, robot: str = "johnny5",
-                    return_outcome: bool = False, progress=None, servo: str = "spring"):
+                    return_outcome: bool = False, progress=None, servo: str = "spring", sole: str = "rubber"):
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that
@@ -726,7 +728,7 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     from jaxwalk import replay
     from tuning.scenarios import world_spec
 
-    model, mx = _model(robot)
+    model, mx = _model(robot, sole)
     entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
     scen, n_ticks, names = build_rollouts(entries, key, model)
     labels = list(rollouts)

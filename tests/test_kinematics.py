@@ -102,7 +102,7 @@ def test_fk_matches_mujoco_kinematics(variant):
     for q in _random_reachable_q(rng, 20):
         data.qpos[:] = model.qpos0
         data.qpos[3:7] = [0.9, 0.1, -0.2, 0.3] / np.linalg.norm([0.9, 0.1, -0.2, 0.3])
-        data.qpos[robot.QPOS_LEGS] = q
+        data.qpos[robot.leg_qpos_adr(model)] = q
         mujoco.mj_kinematics(model, data)
         r_cob = data.site_xmat[cob].reshape(3, 3)
         p_cob = data.site_xpos[cob]

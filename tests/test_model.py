@@ -19,8 +19,16 @@ URDF = ROOT.parent / "shared" / "thormang3" / "thormang3.real_inertia.urdf"
 def test_model_structure(variant, mass):
     model = robot.load_model(variant)
     assert mujoco.mj_getTotalmass(model) == pytest.approx(mass, abs=1e-3)
-    assert model.nq == 19 and model.nv == 18 and model.nu == 12
+    # free joint, 12 legs, the rubber sole's pitch and roll per foot (between the legs in qpos)
+    assert model.nq == 23 and model.nv == 22 and model.nu == 12
     assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+    assert robot.leg_qpos_adr(model).tolist() == [*range(7, 13), *range(15, 21)]
+    rigid = robot.load_model(variant, sole="rigid")
+    assert rigid.nq == 19 and rigid.nv == 18 and robot.leg_qpos_adr(rigid).tolist() == list(range(7, 19))
+    assert mujoco.mj_getTotalmass(rigid) == pytest.approx(mass, abs=1e-3)
+    np.testing.assert_allclose(rigid.key_qpos[0], np.delete(model.key_qpos[0], [13, 14, 21, 22]))
+    with pytest.raises(ValueError, match="sole='foam'"):
+        robot.load_model(variant, sole="foam")
     # torque limits: H54-100 on hip yaw, H54-200 elsewhere
     lim = model.actuator_forcerange[:, 1]
     np.testing.assert_allclose(lim, 2.4 * robot.CONTINUOUS_TORQUE, atol=0.06)  # peak = 2.4 x continuous

@@ -15,6 +15,7 @@ from mujoco import mjx
 from jaxwalk import randomize as R
 from jaxwalk import sensors as S
 from jaxwalk import terrain as T
+from jaxwalk import robot
 from jaxwalk.robot import initial_state, load_model
 
 B = 32
@@ -93,7 +94,7 @@ def test_model_fields_match_mujoco(setup):
         # inertia scales with each body's mass (radius of gyration kept)
         nom = load_model("johnny5")
         np.testing.assert_allclose(mc.body_inertia[1:] / nom.body_inertia[1:],
-                                   np.broadcast_to((mc.body_mass[1:] / nom.body_mass[1:])[:, None], (15, 3)), rtol=1e-5)
+                                   np.broadcast_to((mc.body_mass[1:] / nom.body_mass[1:])[:, None], mc.body_inertia[1:].shape), rtol=1e-5)
 
 
 def test_joint_offset_servo_semantics_in_mujoco():
@@ -109,11 +110,11 @@ def test_joint_offset_servo_semantics_in_mujoco():
     d = mujoco.MjData(m)
     q0, c = initial_state(m)
     d.qpos[:] = q0
-    d.qpos[7:19] = c - off
+    d.qpos[robot.leg_qpos_adr(m)] = c - off
     d.ctrl[:] = c
     mujoco.mj_forward(m, d)
     np.testing.assert_allclose(d.actuator_force, 0.0, atol=1e-9)
-    d.qpos[7:19] = c - off - 1e-3
+    d.qpos[robot.leg_qpos_adr(m)] = c - off - 1e-3
     mujoco.mj_forward(m, d)
     kp = load_model("johnny5").actuator_gainprm[:12, 0] * kp_s
     lim = 0.5 * load_model("johnny5").actuator_forcerange[:12, 1]
@@ -171,7 +172,8 @@ def test_batched_model_in_axes_under_jit_vmap(setup):
         tt = T.perturb(T.make_terrain(np_world(w, i).terrain), w.terrain_error.dz[i], w.terrain_error.dx[i])
         np.testing.assert_allclose(np.asarray(gx)[i, ids], tt.pos, atol=1e-5)
     ax = R.model_in_axes(mx)
-    assert ax.geom_pos == 0 and ax.body_mass == 0 and ax.dof_damping is None
+    assert ax.geom_pos == 0 and ax.body_mass == 0 and ax.dof_damping == 0 and ax.jnt_stiffness == 0
+    assert ax.dof_armature is None
     assert jax.tree.structure(ax) == jax.tree.structure(in_axes)
 
 
@@ -206,3 +208,24 @@ def test_bad_spec_is_refused(setup):
         R.sample_worlds(R.WorldSpec(sensor=R.SensorSpec(latency=(0, 9))), jax.random.PRNGKey(0), mx, 2)
     with pytest.raises(ValueError, match="lower bound"):
         R.sample_worlds(R.WorldSpec(model=R.ModelSpec(friction=(1.0, 0.5))), jax.random.PRNGKey(0), mx, 2)
+
+
+def test_sole_stiffness_scale_acts_on_the_rubber_sole_only():
+    """The rubber sole's pitch/roll stiffness and damping take the world's factor (log-uniform in
+    ModelSpec.sole_stiffness_scale); the leg joints keep theirs; the rigid sole has none to scale."""
+    m = load_model("johnny5")
+    ws = jax.vmap(lambda k: R.sample_world(R.WorldSpec(), k, m))(jax.random.split(jax.random.PRNGKey(5), 64))
+    sc = np.asarray(ws.model.sole_stiffness_scale)
+    lo, hi = R.ModelSpec().sole_stiffness_scale
+    assert np.all((sc >= lo) & (sc <= hi)) and sc.min() < 0.6 and sc.max() > 1.7
+    jid, did = R.sole_dofs(m)
+    assert [m.joint(j).name for j in jid] == list(robot.SOLE_JOINTS)
+    w = jax.tree.map(lambda x: np.asarray(x)[0], ws)
+    f = R.model_error_fields(m, w.model)
+    np.testing.assert_allclose(f["jnt_stiffness"][jid], m.jnt_stiffness[jid] * sc[0], rtol=1e-6)
+    np.testing.assert_allclose(f["dof_damping"][did], m.dof_damping[did] * sc[0], rtol=1e-6)
+    legs = np.setdiff1d(np.arange(m.nv), did)
+    np.testing.assert_array_equal(f["dof_damping"][legs], m.dof_damping[legs])
+    rigid = load_model("johnny5", sole="rigid")
+    assert R.sole_dofs(rigid)[0].size == 0
+    np.testing.assert_array_equal(R.model_error_fields(rigid, w.model)["jnt_stiffness"], rigid.jnt_stiffness)

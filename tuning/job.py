@@ -122,6 +122,7 @@ class Job:
     heldout: HeldOut = HeldOut()
     robot: str = "johnny5"
     servo: str = "spring"  # leg servo model (jaxwalk.sim.SimConfig.servo)
+    sole: str = "rubber"  # foot sole model (jaxwalk.robot.load_model)
     seed: int = 0
     dtype: str = "float32"
     description: str = ""
@@ -135,6 +136,8 @@ class Job:
                           for e in self.scenarios.entries]
         if d["servo"] == "spring":  # the default: older jobs' fingerprints stay valid
             del d["servo"]
+        if d["sole"] == "rigid":  # the sole older jobs ran on: their fingerprints stay valid, and a job that
+            del d["sole"]         # now runs on the rubber sole does not resume their checkpoints
         return d
 
     @property
@@ -159,6 +162,7 @@ controller = "robotis" | "thesis"
 preset = "robotis" | "ppc" | "thor_mang" | "thesis_start" | "zero"   # source of the un-searched leaves
 robot = "johnny5" | "nominal"      # MJCF variant (default johnny5)
 servo = "spring" | "dynamixel" | "dynamixel_soft"   # leg servo model (default spring; jaxwalk.servo)
+sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
 seed = int >= 0                    # every generation's key = fold_in(fold_in(key(seed), 0), generation)
 dtype = "float32" | "float64"      # dtype of the Params handed to the evaluator
 
@@ -448,7 +452,7 @@ def _heldout(r: _Reader, t: dict) -> HeldOut:
     return HeldOut(rollouts, seed, tuple(bl))
 
 
-TOP_KEYS = ("name", "description", "controller", "preset", "robot", "servo", "seed", "dtype", "search", "scenarios",
+TOP_KEYS = ("name", "description", "controller", "preset", "robot", "servo", "sole", "seed", "dtype", "search", "scenarios",
             "objective", "constraints", "optimizer", "heldout")
 
 
@@ -464,6 +468,7 @@ def job_from_dict(d: dict) -> Job:
     preset = r.get(d, "preset", "", str, choices=JP.PRESETS)
     robot = r.get(d, "robot", "", str, "johnny5", choices=ROBOTS)
     servo = r.get(d, "servo", "", str, "spring", choices=("spring", "dynamixel", "dynamixel_soft"))
+    sole = r.get(d, "sole", "", str, "rubber", choices=("rubber", "rigid"))
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
     search = _search(r, r.array_of_tables(d, "search", "search", required=True), preset)
@@ -480,7 +485,7 @@ def job_from_dict(d: dict) -> Job:
         raise JobError("invalid tuning job:\n  " + "\n  ".join(r.errors))
     return Job(name=name, controller=controller, preset=preset, search=search, scenarios=scen,
                objective=objective, constraints=constraints, optimizer=optimizer, heldout=heldout,
-               robot=robot, servo=servo, seed=seed, dtype=dtype, description=description)
+               robot=robot, servo=servo, sole=sole, seed=seed, dtype=dtype, description=description)
 
 
 def loads(text: str) -> Job:

@@ -277,12 +277,15 @@ def export_best(job: Job, params: JP.Params, space: SearchSpace, out_dir: Path, 
     return {"method": "plain YAML fallback (jaxwalk.export unavailable)", "files": [str(out_dir / "params.yaml")]}
 
 
-def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: str, servo: str = "spring") -> dict:
+def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: str, servo: str = "spring",
+                    sole: str = "rigid") -> dict:
     """What a replay needs: the picked held-out rollouts, the worlds' key, the mix (described)."""
     req = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
            "key": np.asarray(key).tolist(), "scenarios": scenarios, "controller": controller, "robot": robot}
     if servo != "spring":
         req["servo"] = servo
+    if sole != "rigid":
+        req["sole"] = sole
     return req
 
 
@@ -321,7 +324,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot, job.servo)
+    request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
     if importlib.util.find_spec("rerun") is None:
         # a GPU box without rerun-sdk (its wheel is ~170 MB): skip the logged re-run here (a second
         # compilation) and leave the request; `jaxwalk replay DIR` renders it where rerun is installed
@@ -337,6 +340,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
                 if _accepts(fn, "progress") else {}
             if job.servo != "spring":
                 kw["servo"] = job.servo
+            kw["sole"] = job.sole
             res = fn(params, scenarios, key, request["rollouts"], out_dir, controller=job.controller, robot=job.robot,
                      **kw)
             return {"method": f"{module}.record_rollouts", "result": str(res)}
@@ -822,7 +826,8 @@ def render_replay(run_dir) -> dict:
         # the request restated from the report (the picks, the held-out mix) and the job (robot)
         rep, jd = json.loads((run_dir / "report.json").read_text()), json.loads((run_dir / "job.json").read_text())
         req = _replay_request(rep["replay"]["picks"], generation_key(rep["heldout"]["seed"], 0, HELDOUT_STREAM),
-                              rep["heldout"]["scenarios"], rep["controller"], jd["robot"], jd.get("servo", "spring"))
+                              rep["heldout"]["scenarios"], rep["controller"], jd["robot"], jd.get("servo", "spring"),
+                              jd.get("sole", "rigid"))
     else:
         raise ResumeError(f"{req_path} does not exist and {run_dir} holds no report.json + job.json: nothing to "
                           "render (was the run finished?)")
@@ -840,6 +845,7 @@ def render_replay(run_dir) -> dict:
         if _accepts(sim.record_rollouts, "progress") else {}
     if req.get("servo", "spring") != "spring":
         kw["servo"] = req["servo"]
+    kw["sole"] = req.get("sole", "rigid")  # requests written before the rubber sole ran on the rigid one
     path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
     ok = np.asarray(out.success, bool)

@@ -13,9 +13,14 @@ What the model is, and where each number comes from (``source:`` or ``assumption
   limits). Everything above the pelvis (torso, arms, head) is **rigid in the walking pose** and
   merged into one inertial on the pelvis; the merge is computed by MuJoCo's own kinematics of the
   URDF so the whole-body mass and CoM are exactly the URDF's in that pose.
-  assumption: walking pose of the upper body = torso and head at 0, shoulders rolled down by
-  ``ARM_SHOULDER_ROLL`` (arms hanging 15 deg off vertical, elbows straight); the ROBOTIS stack
-  never commands the arms while walking (ROBOTIS_STACK §2.4).
+  source: walking pose of the upper body = ``ARM_POSE``, the ``tar_pose`` of the ROBOTIS base
+  module's ``thormang3_base_module/data/ini_pose.yaml`` (identical in ROBOTIS-GIT
+  ROBOTIS-THORMANG-P-MPC and thor-mang ROBOTIS-THORMANG-MPC): shoulder pitch -/+25, roll -/+75,
+  pitch2 -/+5, elbow yaw +/-30 deg (right/left), wrists, torso and head at 0. The robot goes to this
+  pose before walking and the walking module never commands the arms (ROBOTIS_STACK §2.4). The
+  URDF's zero pose bends the elbows 90 deg forward; the pose here brings the arms' CoM from 0.105 m
+  to -0.021 m in x of the pelvis (nominal model: whole-body CoM 29.6 mm further back).
+  assumption: the grippers are left at 0 (``tar_pose`` closes them to 60 deg; < 1 kg of fingers).
 * Mass variants. ``nominal``: URDF data, 42.535 kg. ``johnny5``: 48.5 kg (thesis Table 1.1). The
   5.965 kg difference is the lab's hardware that the URDF lacks (thesis Sec. 6.1: housings for
   electrical components, spacers that heighten the torso, cables).
@@ -43,6 +48,16 @@ What the model is, and where each number comes from (``source:`` or ``assumption
   of radius ``SOLE_SPHERE_RADIUS`` whose lowest points lie in the sole plane. Only soles collide,
   and only with the floor and the terrain boxes (contype 1 / conaffinity 0 on soles, contype 0 /
   conaffinity 1 on floor and terrain): no self-collision. assumption: friction 1.0.
+* Rubber sole (thesis 6.3.3, 6.4.2 name its deformation as an error source; no datasheet gives it): the
+  spheres sit on a sole plate ``<side>_sole_plate`` hinged to the foot link at the sole centre by a
+  pitch and a roll joint (``<side>_sole_pitch``/``_roll``) with stiffness and damping, below the F/T
+  frame as on the robot. assumption: an elastic layer of uniform stiffness per area over the sole box,
+  ``SOLE_KZ`` = 1e6 N/m per foot (the robot's weight on one foot compresses it 0.5 mm), so
+  k_pitch = k_z L^2/12 = 4033 N m/rad, k_roll = k_z W^2/12 = 1875 N m/rad; damping = loss factor
+  ``SOLE_LOSS`` 0.15 x k / (2 pi 10 Hz). Randomised by ``sole_stiffness_scale`` (0.33-3,
+  :mod:`jaxwalk.randomize`). The vertical compliance stays MuJoCo's soft contact. assumption
+  (numerical): ``SOLE_ARMATURE`` 0.05 kg m^2 keeps the plate's free mode at dt omega < 1 at 2 ms.
+  ``jaxwalk.robot.load_model(sole="rigid")`` removes the two joints (the plate is welded: the old sole).
 * Terrain: ``N_TERRAIN_BOXES`` box geoms ``terrain_<k>`` parked 10 m below the floor. Their
   ``geom_pos``/``geom_size``/``geom_quat`` are batched per rollout by :mod:`jaxwalk.terrain`, so one
   compiled MJX model serves stairs, plateaus, slopes and rough blocks.
@@ -67,7 +82,9 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_URDF = HERE.parents[2] / "shared" / "thormang3" / "thormang3.real_inertia.urdf"
 
 LEG_CHAIN = ("hip_y", "hip_r", "hip_p", "kn_p", "an_p", "an_r")
-ARM_SHOULDER_ROLL = 1.309  # rad (75 deg): l_arm_sh_r = +, r_arm_sh_r = - (arms down)
+# deg, ini_pose.yaml tar_pose (ROBOTIS base module); URDF joint angles (ROBOTIS joint states)
+ARM_POSE = {"r_arm_sh_p1": -25.0, "l_arm_sh_p1": 25.0, "r_arm_sh_r": -75.0, "l_arm_sh_r": 75.0,
+            "r_arm_sh_p2": -5.0, "l_arm_sh_p2": 5.0, "r_arm_el_y": 30.0, "l_arm_el_y": -30.0}
 JOHNNY5_MASS = 48.5  # kg, thesis Table 1.1
 JOHNNY5_BOX_POS = (-0.10, 0.0, 0.30)  # m, pelvis frame: back of the torso
 JOHNNY5_BOX_SIZE = (0.12, 0.30, 0.30)  # m, full extents x, y, z
@@ -75,6 +92,13 @@ SOLE_SIZE = (0.22, 0.15)  # m, URDF collision box
 SOLE_Y_OUTBOARD = 0.014  # m, sole centre outboard of the ankle axis
 SOLE_PLANE_Z = -0.0275  # m, sole plane in the foot (F/T) frame
 SOLE_SPHERE_RADIUS = 0.005  # m
+SOLE_KZ = 1.0e6  # N/m per foot, assumption (rubber layer, see the docstring)
+SOLE_LOSS = 0.15  # rubber loss factor, assumption
+SOLE_F_REF = 10.0  # Hz, the balance loop's band: damping = SOLE_LOSS k / (2 pi f), assumption
+SOLE_ARMATURE = 0.05  # kg m^2, assumption (numerical, see the docstring)
+SOLE_PLATE_MASS = 0.05  # kg, taken from the foot link's mass (the total stays the URDF's)
+SOLE_STIFFNESS = {"pitch": SOLE_KZ * SOLE_SIZE[0] ** 2 / 12.0, "roll": SOLE_KZ * SOLE_SIZE[1] ** 2 / 12.0}
+SOLE_AXES = {"pitch": "0 1 0", "roll": "1 0 0"}
 N_TERRAIN_BOXES = 8
 # MJX has no broad phase: it would solve 8 spheres x (floor + 8 boxes) = 72 contacts every step.
 # ``max_geom_pairs`` keeps the 24 sphere-box pairs whose bounding spheres are closest (3 boxes per
@@ -145,8 +169,8 @@ def _upper_body_inertial(urdf: Path) -> dict:
     spec = mujoco.MjSpec.from_file(str(urdf))
     model = spec.compile()
     data = mujoco.MjData(model)
-    for side, sign in (("l", 1.0), ("r", -1.0)):
-        data.joint(f"{side}_arm_sh_r").qpos[0] = sign * ARM_SHOULDER_ROLL
+    for joint, deg in ARM_POSE.items():
+        data.joint(joint).qpos[0] = np.deg2rad(deg)
     mujoco.mj_kinematics(model, data)
     pelvis = model.body("pelvis_link").id
     p0, r0 = data.xpos[pelvis].copy(), data.xmat[pelvis].reshape(3, 3).copy()
@@ -216,19 +240,28 @@ def _leg_xml(links, joints, side: str, indent: str) -> list[str]:
     inert = _inertial(links[foot])
     y_out = SOLE_Y_OUTBOARD if side == "l" else -SOLE_Y_OUTBOARD
     lines.append(f'{ind}<body name="{foot}" pos="{_f(xyz)}">')
-    lines.append(f'{ind}  <inertial pos="{_f(inert["pos"])}" mass="{inert["mass"]:.9g}" '
+    lines.append(f'{ind}  <inertial pos="{_f(inert["pos"])}" mass="{inert["mass"] - SOLE_PLATE_MASS:.9g}" '
                  f'fullinertia="{_f(inert["full"])}"/>')
     lines.append(f'{ind}  <site name="{side}_foot_ft" quat="0 1 0 0" size="0.01"/>')
     lines.append(f'{ind}  <site name="{side}_sole" pos="0 0 {SOLE_PLANE_Z}" size="0.005"/>')
     lines.append(f'{ind}  <geom name="{side}_foot_visual" class="visual" type="box" '
                  f'pos="0 {y_out:.9g} -0.02" size="{SOLE_SIZE[0] / 2:.9g} {SOLE_SIZE[1] / 2:.9g} 0.0075"/>')
-    zc = SOLE_PLANE_Z + SOLE_SPHERE_RADIUS
+    # the rubber sole: a plate hinged at the sole centre (pitch, roll springs), carrying the contacts
+    lines.append(f'{ind}  <body name="{side}_sole_plate" pos="0 {y_out:.9g} {SOLE_PLANE_Z}">')
+    lines.append(f'{ind}    <inertial pos="0 0 0.0075" mass="{SOLE_PLATE_MASS}" '
+                 f'diaginertia="{_f([SOLE_PLATE_MASS * SOLE_SIZE[1] ** 2 / 12, SOLE_PLATE_MASS * SOLE_SIZE[0] ** 2 / 12, SOLE_PLATE_MASS * (SOLE_SIZE[0] ** 2 + SOLE_SIZE[1] ** 2) / 12])}"/>')
+    for ax in ("pitch", "roll"):
+        k_s = SOLE_STIFFNESS[ax]
+        lines.append(f'{ind}    <joint name="{side}_sole_{ax}" type="hinge" axis="{SOLE_AXES[ax]}" '
+                     f'stiffness="{k_s:.9g}" damping="{SOLE_LOSS * k_s / (2 * np.pi * SOLE_F_REF):.9g}" '
+                     f'armature="{SOLE_ARMATURE}" frictionloss="0"/>')
     k = 0
     for sx in (1, -1):
         for sy in (1, -1):
-            p = (sx * SOLE_SIZE[0] / 2, y_out + sy * SOLE_SIZE[1] / 2, zc)
-            lines.append(f'{ind}  <geom name="{side}_sole_{k}" class="sole" pos="{_f(p)}"/>')
+            p = (sx * SOLE_SIZE[0] / 2, sy * SOLE_SIZE[1] / 2, SOLE_SPHERE_RADIUS)
+            lines.append(f'{ind}    <geom name="{side}_sole_{k}" class="sole" pos="{_f(p)}"/>')
             k += 1
+    lines.append(f"{ind}  </body>")
     lines.append(f"{ind}</body>")
     lines.extend(reversed(closers))
     return lines
@@ -316,8 +349,9 @@ def build(urdf: Path, variant: str) -> str:
         for name in LEG_CHAIN:
             L.append(f'    <jointpos name="{side}_leg_{name}_pos" joint="{side}_leg_{name}"/>')
     L.append("  </sensor>")
-    # keyframe: ROBOTIS initial pose, servos holding it. MuJoCo joint order = r legs then l legs.
-    qpos = [0.0, 0.0, z0, 1.0, 0.0, 0.0, 0.0] + list(q0)
+    # keyframe: ROBOTIS initial pose, servos holding it. MuJoCo joint order = r leg, r sole (pitch,
+    # roll), l leg, l sole: jaxwalk.robot.leg_qpos_adr() finds the legs.
+    qpos = [0.0, 0.0, z0, 1.0, 0.0, 0.0, 0.0] + list(q0[:6]) + [0.0, 0.0] + list(q0[6:]) + [0.0, 0.0]
     L.append("  <keyframe>")
     L.append(f'    <key name="init" qpos="{_f(qpos)}" ctrl="{_f(q0)}"/>')
     L.append("  </keyframe>")

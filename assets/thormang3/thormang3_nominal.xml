@@ -34,7 +34,7 @@
     <geom name="terrain_7" class="terrain" pos="0 0 -10" size="0.1 0.1 0.1"/>
     <body name="pelvis_link" pos="0 0 0.723">
       <freejoint name="root"/>
-      <inertial pos="0.0407534024 4.01411298e-05 0.158511649" mass="23.0526978" fullinertia="1.05587517 0.62774991 0.96662082 -4.05379841e-05 0.109696288 -0.000154973101"/>
+      <inertial pos="-0.0137671542 4.0085631e-05 0.133529511" mass="23.0526978" fullinertia="1.32214079 0.654188042 0.768570683 -3.71941635e-05 0.0425103581 -0.000124563583"/>
       <site name="imu" pos="0.03 0 0" quat="0 0 0 1" size="0.01"/>
       <site name="cob" pos="0 0 -0.093" size="0.01"/>
       <geom name="torso_visual" class="visual" type="box" pos="-0.01 0 0.25" size="0.1 0.16 0.2"/>
@@ -57,14 +57,19 @@
                   <inertial pos="-0.07 0 -0.048" mass="0.223" fullinertia="0.00022062902 0.00099047486 0.00090842063 0 -6.3207188e-06 0"/>
                   <joint name="r_leg_an_r" class="an_r" axis="1 0 0" range="-1.41371669 1.41371669"/>
                   <body name="r_leg_foot_link" pos="-0.057 0 -0.087">
-                    <inertial pos="0 -0.009 -0.013" mass="1.689" fullinertia="0.0021889508 0.0043296854 0.0060891463 0 0 -0.00011327026"/>
+                    <inertial pos="0 -0.009 -0.013" mass="1.639" fullinertia="0.0021889508 0.0043296854 0.0060891463 0 0 -0.00011327026"/>
                     <site name="r_foot_ft" quat="0 1 0 0" size="0.01"/>
                     <site name="r_sole" pos="0 0 -0.0275" size="0.005"/>
                     <geom name="r_foot_visual" class="visual" type="box" pos="0 -0.014 -0.02" size="0.11 0.075 0.0075"/>
-                    <geom name="r_sole_0" class="sole" pos="0.11 0.061 -0.0225"/>
-                    <geom name="r_sole_1" class="sole" pos="0.11 -0.089 -0.0225"/>
-                    <geom name="r_sole_2" class="sole" pos="-0.11 0.061 -0.0225"/>
-                    <geom name="r_sole_3" class="sole" pos="-0.11 -0.089 -0.0225"/>
+                    <body name="r_sole_plate" pos="0 -0.014 -0.0275">
+                      <inertial pos="0 0 0.0075" mass="0.05" diaginertia="9.375e-05 0.000201666667 0.000295416667"/>
+                      <joint name="r_sole_pitch" type="hinge" axis="0 1 0" stiffness="4033.33333" damping="9.62887406" armature="0.05" frictionloss="0"/>
+                      <joint name="r_sole_roll" type="hinge" axis="1 0 0" stiffness="1875" damping="4.47623277" armature="0.05" frictionloss="0"/>
+                      <geom name="r_sole_0" class="sole" pos="0.11 0.075 0.005"/>
+                      <geom name="r_sole_1" class="sole" pos="0.11 -0.075 0.005"/>
+                      <geom name="r_sole_2" class="sole" pos="-0.11 0.075 0.005"/>
+                      <geom name="r_sole_3" class="sole" pos="-0.11 -0.075 0.005"/>
+                    </body>
                   </body>
                 </body>
               </body>
@@ -91,14 +96,19 @@
                   <inertial pos="-0.07 0 -0.048" mass="0.223" fullinertia="0.00022062902 0.00099047486 0.00090842063 0 -6.3207188e-06 0"/>
                   <joint name="l_leg_an_r" class="an_r" axis="1 0 0" range="-1.57079633 1.25663706"/>
                   <body name="l_leg_foot_link" pos="-0.057 0 -0.087">
-                    <inertial pos="0 0.009 -0.013" mass="1.689" fullinertia="0.0021889508 0.0043296854 0.0060891463 0 0 0.00011327026"/>
+                    <inertial pos="0 0.009 -0.013" mass="1.639" fullinertia="0.0021889508 0.0043296854 0.0060891463 0 0 0.00011327026"/>
                     <site name="l_foot_ft" quat="0 1 0 0" size="0.01"/>
                     <site name="l_sole" pos="0 0 -0.0275" size="0.005"/>
                     <geom name="l_foot_visual" class="visual" type="box" pos="0 0.014 -0.02" size="0.11 0.075 0.0075"/>
-                    <geom name="l_sole_0" class="sole" pos="0.11 0.089 -0.0225"/>
-                    <geom name="l_sole_1" class="sole" pos="0.11 -0.061 -0.0225"/>
-                    <geom name="l_sole_2" class="sole" pos="-0.11 0.089 -0.0225"/>
-                    <geom name="l_sole_3" class="sole" pos="-0.11 -0.061 -0.0225"/>
+                    <body name="l_sole_plate" pos="0 0.014 -0.0275">
+                      <inertial pos="0 0 0.0075" mass="0.05" diaginertia="9.375e-05 0.000201666667 0.000295416667"/>
+                      <joint name="l_sole_pitch" type="hinge" axis="0 1 0" stiffness="4033.33333" damping="9.62887406" armature="0.05" frictionloss="0"/>
+                      <joint name="l_sole_roll" type="hinge" axis="1 0 0" stiffness="1875" damping="4.47623277" armature="0.05" frictionloss="0"/>
+                      <geom name="l_sole_0" class="sole" pos="0.11 0.075 0.005"/>
+                      <geom name="l_sole_1" class="sole" pos="0.11 -0.075 0.005"/>
+                      <geom name="l_sole_2" class="sole" pos="-0.11 0.075 0.005"/>
+                      <geom name="l_sole_3" class="sole" pos="-0.11 -0.075 0.005"/>
+                    </body>
                   </body>
                 </body>
               </body>
@@ -144,6 +154,6 @@
     <jointpos name="l_leg_an_r_pos" joint="l_leg_an_r"/>
   </sensor>
   <keyframe>
-    <key name="init" qpos="0 0 0.723 1 0 0 0 0 -0 0.556237694 -1.07368297 -0.517445275 -0 0 -0 -0.556237694 1.07368297 0.517445275 -0" ctrl="0 -0 0.556237694 -1.07368297 -0.517445275 -0 0 -0 -0.556237694 1.07368297 0.517445275 -0"/>
+    <key name="init" qpos="0 0 0.723 1 0 0 0 0 -0 0.556237694 -1.07368297 -0.517445275 -0 0 0 0 -0 -0.556237694 1.07368297 0.517445275 -0 0 0" ctrl="0 -0 0.556237694 -1.07368297 -0.517445275 -0 0 -0 -0.556237694 1.07368297 0.517445275 -0"/>
   </keyframe>
 </mujoco>
