@@ -574,9 +574,8 @@ def _check_units(s: _Stream, ref_ns: int, frames: dict):
 
 
 # ---------------------------------------------------------------- resampling onto the tick
-def _resample(streams: list, anchor_key: str, tolerance: float, ref_ns: int):
-    """Grid (int64 ns) over the window every stream covers, anchored on ``anchor_key``'s stamps, and
-    every channel interpolated onto it."""
+def _grid(streams: list, anchor_key: str, ref_ns: int) -> np.ndarray:
+    """Ticks (int64 ns) over the window every stream covers, anchored on ``anchor_key``'s stamps."""
     start = max(int(s.t_ns[0]) for s in streams)
     end = min(int(s.t_ns[-1]) for s in streams)
     if end - start < TICK_NS:
@@ -586,38 +585,61 @@ def _resample(streams: list, anchor_key: str, tolerance: float, ref_ns: int):
                        f"{_fmt_t(first.t_ns[0], ref_ns)}, {last.source} ends at {_fmt_t(last.t_ns[-1], ref_ns)}")
     a = next(s for s in streams if s.key == anchor_key).t_ns
     anchor = int(a[np.searchsorted(a, start)])
-    n = (end - anchor) // TICK_NS + 1
-    grid = anchor + TICK_NS * np.arange(n, dtype=np.int64)
-    xg = (grid - anchor) * 1e-9
-    tol_ns = tolerance * 1e9
+    return anchor + TICK_NS * np.arange((end - anchor) // TICK_NS + 1, dtype=np.int64)
+
+
+def _interp(s: _Stream, grid: np.ndarray, tolerance: float, ref_ns: int) -> dict:
+    """Every channel of ``s`` interpolated onto ``grid`` (linear; quaternions normalised, sign-continuous),
+    refusing a tick farther than ``tolerance`` from every sample."""
+    idx = np.searchsorted(s.t_ns, grid)
+    before = np.abs(grid - s.t_ns[np.clip(idx - 1, 0, None)])
+    after = np.abs(s.t_ns[np.clip(idx, None, len(s.t_ns) - 1)] - grid)
+    near = np.minimum(before, after)
+    k = int(np.argmax(near))
+    if near[k] > tolerance * 1e9:
+        raise LogError(f"{s.source}: no sample within {tolerance * 1e3:.1f} ms of the tick at "
+                       f"{_fmt_t(grid[k], ref_ns)} (nearest {near[k] * 1e-6:.1f} ms away): resampling tolerance")
+    x, xg = (s.t_ns - grid[0]) * 1e-9, (grid - grid[0]) * 1e-9
     out = {}
-    for s in streams:
-        idx = np.searchsorted(s.t_ns, grid)
-        before = np.abs(grid - s.t_ns[np.clip(idx - 1, 0, None)])
-        after = np.abs(s.t_ns[np.clip(idx, None, len(s.t_ns) - 1)] - grid)
-        near = np.minimum(before, after)
-        k = int(np.argmax(near))
-        if near[k] > tol_ns:
-            raise LogError(f"{s.source}: no sample within {tolerance * 1e3:.1f} ms of the tick at "
-                           f"{_fmt_t(grid[k], ref_ns)} (nearest {near[k] * 1e-6:.1f} ms away): resampling tolerance")
-        x = (s.t_ns - anchor) * 1e-9
-        for ch, v in s.values.items():
-            if ch == "imu_quat":
-                v = _sign_continuous(v)
-            r = np.stack([np.interp(xg, x, v[:, c]) for c in range(v.shape[1])], axis=1)
-            if ch == "imu_quat":
-                r /= np.linalg.norm(r, axis=1, keepdims=True)
-            out[ch] = r
-    return grid, xg, out
+    for ch, v in s.values.items():
+        if ch == "imu_quat":
+            v = _sign_continuous(v)
+        r = np.stack([np.interp(xg, x, v[:, c]) for c in range(v.shape[1])], axis=1)
+        if ch == "imu_quat":
+            r /= np.linalg.norm(r, axis=1, keepdims=True)
+        out[ch] = r
+    return out
 
 
 def _assemble(streams, mapping: Mapping, source: str, tolerance: float, extra_meta=None) -> RobotLog:
+    """Check every stream, put the channels on the ticks of the window the required ones cover.
+
+    An optional stream (``q_ik``) that fails a check or does not cover that window (the walking module
+    publishes it only while it is enabled) is left out, with the reason in ``meta["left_out"]``.
+    """
     ref_ns = min(int(s.t_ns[0]) for s in streams)
-    timing = {}
-    for s in streams:
+    timing, left_out = {}, {}
+    required = [s for s in streams if s.key not in mapping.optional]
+    for s in required:
         timing[s.source] = _check_stamps(s, ref_ns, mapping.max_gap_periods)
         _check_units(s, ref_ns, mapping.frames)
-    grid, t, ch = _resample(streams, "q_present", tolerance, ref_ns)
+    grid = _grid(required, "q_present", ref_ns)
+    t = (grid - grid[0]) * 1e-9
+    ch = {}
+    for s in required:
+        ch.update(_interp(s, grid, tolerance, ref_ns))
+    for s in streams:
+        if s.key in mapping.optional:
+            try:
+                info = _check_stamps(s, ref_ns, mapping.max_gap_periods)
+                _check_units(s, ref_ns, mapping.frames)
+                if s.t_ns[0] > grid[0] + tolerance * 1e9 or s.t_ns[-1] < grid[-1] - tolerance * 1e9:
+                    raise LogError(f"{s.source} covers {_fmt_t(s.t_ns[0], ref_ns)} .. {_fmt_t(s.t_ns[-1], ref_ns)} "
+                                   f"of the window {_fmt_t(grid[0], ref_ns)} .. {_fmt_t(grid[-1], ref_ns)}")
+                ch.update(_interp(s, grid, tolerance, ref_ns))
+                timing[s.source] = info
+            except LogError as e:
+                left_out[s.source] = str(e)
     dq_source = "velocity"
     if "dq_present" not in ch:
         ch["dq_present"] = np.gradient(ch["q_present"], t, axis=0) if len(t) > 1 else np.zeros_like(ch["q_present"])
@@ -628,6 +650,7 @@ def _assemble(streams, mapping: Mapping, source: str, tolerance: float, extra_me
         "topics": timing, "dq_source": dq_source, "imu_reference": mapping.imu_reference.name.lower(),
         "resample_tolerance_s": tolerance, "max_gap_periods": mapping.max_gap_periods,
         "median_roll_pitch_rad": [float(np.median(roll)), float(np.median(pitch))],
+        **({"left_out": left_out} if left_out else {}),
         **(extra_meta or {}),
     }
     return RobotLog(t=t, q_goal=ch["q_goal"], q_present=ch["q_present"], dq_present=ch["dq_present"],
@@ -1044,6 +1067,8 @@ def summary(log: RobotLog) -> str:
     lines.append(f"  {'channel':<12} {'shape':<10} {'unit':<8} range")
     for name, v in log.channels().items():
         lines.append(f"  {name:<12} {str(v.shape):<10} {UNITS[name]:<8} [{v.min():+.4g} .. {v.max():+.4g}]")
+    for src, why in meta.get("left_out", {}).items():
+        lines.append(f"  left out (optional): {src}: {why}")
     rp = meta.get("median_roll_pitch_rad")
     lines.append(f"  dq_present from the {'velocity field' if meta.get('dq_source') == 'velocity' else 'positions (finite differences)'}"
                  f"; IMU reference {meta.get('imu_reference', '?')}"

@@ -193,6 +193,16 @@ def test_optional_walking_joint_states_may_be_absent(tmp_path, messages):
         L.read_bag(path, {"topics": {"q_ik": L.TOPICS["q_ik"]}})  # named in a mapping: required
 
 
+def test_walking_joint_states_of_part_of_the_bag_are_left_out(tmp_path, messages):
+    """The walking module publishes them only while enabled: not a reason to refuse the bag."""
+    top = L.TOPICS["q_ik"]
+    part = [m for m in messages if m[0] != top or m[2] > T0_NS + 500_000_000]
+    back = L.read_bag(L.write_bag_messages(tmp_path / "part.bag", part))
+    assert back.q_ik is None and len(back) == 200
+    assert back.meta["left_out"][top].startswith(f"{top} covers t = 0.504 s .. t = 1.592 s of the window t = 0.000 s")
+    assert "left out (optional): /robotis/walking/walking_joint_states" in L.summary(back)
+
+
 def test_missing_joint_is_named(tmp_path, log):
     msgs = L.bag_messages(log)
     top = L.TOPICS["q_goal"]
