@@ -1066,7 +1066,8 @@ def summary(log: RobotLog) -> str:
                                                          if info.get("stamps") == "record" else ""))
     lines.append(f"  {'channel':<12} {'shape':<10} {'unit':<8} range")
     for name, v in log.channels().items():
-        lines.append(f"  {name:<12} {str(v.shape):<10} {UNITS[name]:<8} [{v.min():+.4g} .. {v.max():+.4g}]")
+        extra = f"  Fz [{v[:, 2].min():+.4g} .. {v[:, 2].max():+.4g}] N" if name.startswith("ft_") else ""
+        lines.append(f"  {name:<12} {str(v.shape):<10} {UNITS[name]:<8} [{v.min():+.4g} .. {v.max():+.4g}]{extra}")
     for src, why in meta.get("left_out", {}).items():
         lines.append(f"  left out (optional): {src}: {why}")
     rp = meta.get("median_roll_pitch_rad")
