@@ -4,24 +4,20 @@ time-aligned :class:`RobotLog` on the 8 ms control tick.
 What the robot publishes (ROBOTIS master; the sources are listed at the end of this docstring)
 and which :class:`RobotLog` channel each topic gives:
 
-==========================  ============================================  =========================================================  ======
-channel                     default topic                                 message type, publisher                                    period
-==========================  ============================================  =========================================================  ======
-``q_goal``                  ``/robotis/goal_joint_states``                ``sensor_msgs/JointState``, robotis_controller: the goal    8 ms
-                                                                          position of every joint; for the 12 leg joints while the
-                                                                          walking module drives them, its ``out_angle_rad_`` (IK +
-                                                                          joint feedback, ROBOTIS_STACK §1.2)
-``q_present, dq_present``   ``/robotis/present_joint_states``             ``sensor_msgs/JointState`` (position, velocity), the same   8 ms
-                                                                          controller, same cycle and stamp
-``ft_right``, ``ft_left``   ``/robotis/sensor/ft_{right,left}_foot/       ``geometry_msgs/WrenchStamped``, feet F/T module through    8 ms
-                            scaled``                                      ``ati_ft_sensor``, frame ``{r,l}_foot_ft_link``: the
-                                                                          scaled wrench the walking module uses (§5.7)
-``imu_quat, gyro, accel``   ``/robotis/sensor/imu/imu``                   ``sensor_msgs/Imu``, MicroStrain 3DM-GX4 driver (§2.2)      4 ms
-``q_ik`` (optional)         ``/robotis/walking/walking_joint_states``     ``thormang3_walking_module_msgs/WalkingJointStatesStamped``  8 ms
-                                                                          (walking module, ``WALKING_TUNE`` is defined in its
-                                                                          header): ``*_goal_*`` = the IK angles before the joint
-                                                                          feedback
-==========================  ============================================  =========================================================  ======
+* ``q_goal`` <- ``/robotis/goal_joint_states`` (``sensor_msgs/JointState``, 8 ms): robotis_controller's
+  goal position of every joint; for the 12 leg joints while the walking module drives them, its
+  ``out_angle_rad_`` (IK + joint feedback, ROBOTIS_STACK §1.2).
+* ``q_present``, ``dq_present`` <- ``/robotis/present_joint_states`` (``sensor_msgs/JointState``
+  position and velocity, 8 ms): the same controller, same cycle and stamp.
+* ``ft_right``, ``ft_left`` <- ``/robotis/sensor/ft_{right,left}_foot/scaled``
+  (``geometry_msgs/WrenchStamped``, frame ``{r,l}_foot_ft_link``, 8 ms): the feet F/T module through
+  ``ati_ft_sensor``; the scaled wrench the walking module uses (§5.7).
+* ``imu_quat``, ``gyro``, ``accel`` <- ``/robotis/sensor/imu/imu`` (``sensor_msgs/Imu``, 4 ms): the
+  MicroStrain 3DM-GX4 driver (§2.2).
+* ``q_ik`` (optional) <- ``/robotis/walking/walking_joint_states``
+  (``thormang3_walking_module_msgs/WalkingJointStatesStamped``, 8 ms, only while the walking module
+  is enabled; ``WALKING_TUNE`` is defined in its header): ``*_goal_*`` = the IK angles before the
+  joint feedback.
 
 The F/T messages are ``geometry_msgs/WrenchStamped`` (``ati_ft_sensor`` advertises that type),
 not a ROBOTIS message; ``thormang3_feet_ft_module_msgs/BothWrench`` on
@@ -48,7 +44,8 @@ where every stamp of a topic is zero). The log's ticks are 8 ms apart, anchored 
 quaternion by normalised linear interpolation on a sign-continuous series); a tick whose nearest
 sample of some channel is more than :data:`RESAMPLE_TOLERANCE` away is refused.
 
-Refusals (:class:`LogError`, one line naming the topic or column): a missing topic or column,
+Refusals (:class:`LogError`, one line naming the topic or column; a time ``t = ...`` in it counts from
+the earliest stamp read): a missing topic or column,
 stamps that do not increase, a topic slower than the tick, dropped samples (a gap longer than
 ``max_gap_periods`` x the topic's median period), and values whose size betrays a unit or
 convention problem (joint angles beyond 2 pi or outside the URDF range, F/T beyond the walking
@@ -79,7 +76,7 @@ import sys
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
-from typing import Any, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -89,6 +86,7 @@ from jaxwalk.kinematics import JOINT_LOWER, JOINT_UPPER, LEG_JOINTS
 TICK = 0.008  # s, ROBOTIS control_cycle (THORMANG3.robot, ROBOTIS_STACK §1.4, §2.2; thesis App. E T_s)
 TICK_NS = 8_000_000
 N_JOINTS = len(LEG_JOINTS)
+DEFAULT_T0_NS = 1_600_000_000 * 10**9  # ROS time of t = 0 when a log has no t0_ns (arbitrary: assumption)
 # A topic slower than this cannot fill the 8 ms tick without interpolating over a missing sample:
 # assumption, 1.25 ticks (jitter of a 125 Hz topic stays far below it).
 MAX_PERIOD = 1.25 * TICK
@@ -106,12 +104,13 @@ GRAVITY = 9.80665  # m/s^2, the IMU driver's kEarthGravity (imu_3dm_gx4.cpp)
 FORCE_CLIP = 2000.0  # N, |F| clip of the walking module's process() (§1.5): beyond it, not newtons
 TORQUE_CLIP = 300.0  # N m, |T| clip (§1.5)
 # The busiest foot must carry at least this at some time (99th percentile of |Fz|): a quarter of its
-# standing share of the ROBOTIS mass (assumption); below it the force is in kN or the foot never loaded.
+# standing share of the ROBOTIS mass at the walking module's g = 9.8 (§1.5; the quarter is an assumption);
+# below it the force is in kN or the foot never loaded.
 FZ_PEAK_MIN = 0.25 * ROBOTIS_MASS * 9.8 / 2.0
 GYRO_MAX = 10.0  # rad/s, 99th percentile of |gyro|: a pelvis turning faster is falling (assumption)
 ACCEL_NORM_RANGE = (0.5 * GRAVITY, 2.0 * GRAVITY)  # median |accel| of a robot on its feet ~ g (assumption)
 QUAT_NORM_TOL = 0.01  # | |q| - 1 | (assumption)
-UPRIGHT_MAX = 0.5 * math.pi  # rad, median |roll| or |pitch| of the pelvis beyond it: upside down
+UPRIGHT_MAX = 0.5 * math.pi  # rad, median |roll| or |pitch| of the pelvis beyond it: upside down (assumption)
 # Rate checks (gyro against the quaternion's rate, joint velocity against the positions' rate):
 RATE_RATIO_RANGE = (0.5, 2.0)  # least-squares ratio; deg/s gives 57.3, rpm 9.55 (assumption)
 RATE_LAG = 0.040  # s, differences over this lag average the sensor noise (assumption)
@@ -301,7 +300,7 @@ def load_mapping(src=None) -> Mapping:
         if k not in _MAPPING_KEYS:
             raise LogError(f"{where}: unknown key {k!r}; expected one of {', '.join(_MAPPING_KEYS)}")
     topics, optional = dict(TOPICS), {"q_ik"}
-    for k, v in (src.get("topics") or {}).items():
+    for k, v in _submap(src, "topics", where).items():
         if k not in TOPICS:
             raise LogError(f"{where}: unknown topic key {k!r}; expected one of {', '.join(TOPICS)}")
         if v is None:  # switch an optional topic off
@@ -312,14 +311,14 @@ def load_mapping(src=None) -> Mapping:
         topics[k] = _normalize_topic(str(v))
         optional.discard(k)
     joints = {}
-    for k, v in (src.get("joints") or {}).items():
+    for k, v in _submap(src, "joints", where).items():
         if v not in LEG_JOINTS:
             raise LogError(f"{where}: joint {k!r} maps to {v!r}, not a leg joint ({', '.join(LEG_JOINTS)})")
         if v in joints.values():
             raise LogError(f"{where}: two log joints map to {v}")
         joints[str(k)] = v
     frames = dict(FT_FRAMES)
-    for k, v in (src.get("frames") or {}).items():
+    for k, v in _submap(src, "frames", where).items():
         if k not in FT_FRAMES:
             raise LogError(f"{where}: unknown frames key {k!r}; expected ft_right or ft_left")
         frames[k] = str(v)
@@ -337,6 +336,13 @@ def load_mapping(src=None) -> Mapping:
         raise LogError(f"{where}: max_gap_periods {src.get('max_gap_periods')!r} must be a number > 1")
     return Mapping(topics=topics, joints=joints, frames=frames, imu_reference=ref, dq_present=dq,
                    max_gap_periods=k, optional=frozenset(optional))
+
+
+def _submap(src: dict, key: str, where: str) -> dict:
+    v = src.get(key) or {}
+    if not isinstance(v, dict):
+        raise LogError(f"{where}: {key} must be a map, not {type(v).__name__}")
+    return v
 
 
 def _normalize_topic(name: str) -> str:
@@ -516,7 +522,8 @@ def _check_units(s: _Stream, ref_ns: int, frames: dict):
                 raise LogError(f"{s.source}: {ch} |Fz| reaches {fz:.4g} (99th percentile), beyond the walking "
                                f"module's {FORCE_CLIP:.0f} N clip: not newtons (grams-force?)")
             if fz < FZ_PEAK_MIN:
-                raise LogError(f"{s.source}: {ch} |Fz| reaches only {fz:.4g} (99th percentile), below {FZ_PEAK_MIN:.0f} N "
+                raise LogError(f"{s.source}: {ch} |Fz| reaches only {fz:.4g} (99th percentile), below "
+                               f"{FZ_PEAK_MIN:.0f} N "
                                f"(a quarter of a foot's standing share of {ROBOTIS_MASS} kg): kN, or the foot never "
                                "loaded?")
             if tq > TORQUE_CLIP:
@@ -659,7 +666,6 @@ def _assemble(streams, mapping: Mapping, source: str, tolerance: float, extra_me
 
 
 # ---------------------------------------------------------------- ROS 1 bags
-DEFAULT_T0_NS = 1_600_000_000 * 10**9  # ROS time of t = 0 when a log has no t0_ns (arbitrary: assumption)
 IMU_FRAME = "imu_link"  # imu.launch frame_id default
 
 
@@ -705,10 +711,12 @@ def _bag_streams(reader, m: Mapping) -> list:
     missing = [k for k, top in wanted.items() if k not in m.optional and top not in have]
     if missing:
         k = missing[0]
-        more = "; also missing: " + ", ".join(f"{wanted[x]} ({NEEDED_FOR[x]})" for x in missing[1:]) if missing[1:] else ""
+        more = ("; also missing: " + ", ".join(f"{wanted[x]} ({NEEDED_FOR[x]})" for x in missing[1:])
+                if missing[1:] else "")
         listed = sorted(have)
         shown = ", ".join(listed[:8]) + (f", ... ({len(listed)} in all)" if len(listed) > 8 else "")
-        raise LogError(f"missing topic {wanted[k]}: needed for {NEEDED_FOR[k]}{more} (the bag has: {shown or 'no messages'})")
+        raise LogError(f"missing topic {wanted[k]}: needed for {NEEDED_FOR[k]}{more} "
+                       f"(the bag has: {shown or 'no messages'})")
     ts = typestore()
     from rosbags.typesys import get_types_from_msg  # bags only: rosbags
 
@@ -913,7 +921,7 @@ def _file_streams(path: Path, t_s: np.ndarray, arrays: dict, t0_ns: int) -> tupl
 
 def _assemble_file(path: Path, t_s, arrays: dict, meta: dict, mapping, tolerance) -> RobotLog:
     m = load_mapping(mapping)
-    t0 = int(meta.get("t0_ns", 0))
+    t0 = int(meta.get("t0_ns", DEFAULT_T0_NS))
     streams, clock = _file_streams(path, t_s, arrays, t0)
     _check_stamps(clock, int(clock.t_ns[0]) if clock.t_ns.size else 0, m.max_gap_periods)
     extra = {"origin": meta} if meta else {}
@@ -1071,7 +1079,8 @@ def summary(log: RobotLog) -> str:
     for src, why in meta.get("left_out", {}).items():
         lines.append(f"  left out (optional): {src}: {why}")
     rp = meta.get("median_roll_pitch_rad")
-    lines.append(f"  dq_present from the {'velocity field' if meta.get('dq_source') == 'velocity' else 'positions (finite differences)'}"
+    dq_from = "velocity field" if meta.get("dq_source") == "velocity" else "positions (finite differences)"
+    lines.append(f"  dq_present from the {dq_from}"
                  f"; IMU reference {meta.get('imu_reference', '?')}"
                  + (f"; median pelvis roll {rp[0]:+.3f} rad, pitch {rp[1]:+.3f} rad" if rp else ""))
     return "\n".join(lines)

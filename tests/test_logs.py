@@ -369,6 +369,8 @@ def test_mapping_file_renames_topics_and_joints(tmp_path, log):
     ({"topics": {"q_present": None}}, r"topic q_present cannot be switched off"),
     ({"joints": {"knee": "r_knee"}}, r"joint 'knee' maps to 'r_knee', not a leg joint"),
     ({"imu_reference": "ned"}, r"'ned' is not a choice"),
+    ({"topics": ["/robotis/sensor/imu/imu"]}, r"topics must be a map, not list"),
+    ({"max_gap_periods": "two"}, r"max_gap_periods 'two' must be a number > 1"),
 ])
 def test_bad_mapping_is_refused(bad, match):
     with pytest.raises(L.LogError, match=match):
