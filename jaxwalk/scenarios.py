@@ -49,9 +49,9 @@ def _shift_plan(plan, dz):
     return plan._replace(rf=rf, lf=lf, bypass=bp)
 
 
-def _rough_plan(max_height=0.02, seed=0):
+def _rough_plan(max_height=0.02, seed=0, min_height=0.0):
     """Default-length walk over rough blocks: each foothold at the block height under the sole centre."""
-    tp = _rough_terrain(max_height, seed)
+    tp = _rough_terrain(max_height, seed, min_height)
     ter = T.make_terrain(tp)
     plan = gait.straight_walk(n_steps=10, length=0.1, validate=False)
     rf, lf = np.array(plan.rf, float), np.array(plan.lf, float)
@@ -62,10 +62,32 @@ def _rough_plan(max_height=0.02, seed=0):
     return plan
 
 
-def _rough_terrain(max_height=0.02, seed=0):
+def _rough_terrain(max_height=0.02, seed=0, min_height=0.0):
     rng = np.random.default_rng(seed)
     return T.terrain_params("rough", start_x=0.2, block_length=0.3, block_width=0.25, n_rows=4,
-                            block_heights=rng.uniform(0.0, max_height, T.N_BOXES))
+                            block_heights=rng.uniform(min_height, max_height, T.N_BOXES))
+
+
+# harder held-out walks (issue 17 item 6): flat default_gait cannot rank gain sets (open loop walks it).
+# Pushes in mid single support of step 3 (forward, t = 4.1 s) and step 6 (sideways to the left, 7.1 s),
+# 0.2 s each; default_gait's steps run [1.6 + k, 2.6 + k] s.
+WALK_PUSH_FORCES = (40.0, 80.0, 120.0)  # N: 8, 16, 24 N s on 48.5 kg = 0.16-0.49 m/s
+BOARDS_SEED = 7
+SLOPE_5DEG = float(np.tan(np.deg2rad(5.0)))
+
+
+def _boards_plan():
+    return _rough_plan(0.02, BOARDS_SEED, min_height=0.01)
+
+
+def _boards_terrain():
+    return _rough_terrain(0.02, BOARDS_SEED, min_height=0.01)
+
+
+def _walk_push(force: float) -> ScenarioDef:
+    return ScenarioDef(f"walk_push_{force:.0f}N", f"default_gait pushed {force:.0f} N forward at 4.1 s and sideways at "
+                       "7.1 s, 0.2 s each (mid single support)", lambda: gait.straight_walk(n_steps=10, length=0.1),
+                       _flat, pushes=((4.1, 0.2, (force, 0.0, 0.0)), (7.1, 0.2, (0.0, force, 0.0))))
 
 
 SCENARIOS = {s.name: s for s in (
@@ -100,6 +122,12 @@ SCENARIOS = {s.name: s for s in (
                 lambda: gait.slope(grade=0.1, n_steps=8, length=0.1, ramp_start=0.12),
                 lambda: T.terrain_params("slope", grade=0.1, slope_length=2.0, start_x=0.12, top_length=1.0)),
     ScenarioDef("rough_2cm", "10 steps of 0.1 m over blocks up to 2 cm high", _rough_plan, _rough_terrain),
+    ScenarioDef("boards_2cm", "10 steps of 0.1 m over boards 1-2 cm high under the footholds (held-out)",
+                _boards_plan, _boards_terrain),
+    ScenarioDef("slope_5deg", "8 steps of 0.1 m onto a 5 deg ramp (held-out)",
+                lambda: gait.slope(grade=SLOPE_5DEG, n_steps=8, length=0.1, ramp_start=0.12),
+                lambda: T.terrain_params("slope", grade=SLOPE_5DEG, slope_length=2.0, start_x=0.12, top_length=1.0)),
+    *(_walk_push(f) for f in WALK_PUSH_FORCES),
 )}
 
 
