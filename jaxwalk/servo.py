@@ -45,6 +45,13 @@ brake constants are not randomised yet:
 * torque limit: 1240 LSB = 19.98 A (620 = 9.99 A on hip_y) times the torque constant; **assumption**
   K_t = continuous torque / continuous current of the datasheet (44.7 N m / 9.3 A, 25.3 N m / 5.5 A);
 * backlash: 3.5 arcmin = 0.06 deg (e-manual ``_data/dxl_pro_info.yml``; the issue's "< 0.1 deg");
+* speed-torque line (24 V supply, back EMF): the datasheets' no-load speed ``w0`` and continuous speed
+  at the continuous torque (H54-200-S500-R 33.1 / 29.0 rev/min at 44.7 N m, H54-100-S500-R 33.3 / 29.2
+  rev/min at 25.3 N m; emanual.robotis.com/docs/en/dxl/pro/h54-200-s500-r, h54-100-s500-r) give the
+  motoring torque a servo can still produce at speed, ``|tau| <= k_s (w0 - |qd|)`` with
+  ``k_s = tau_cont / (w0 - w_cont)`` (104 and 59 N m s/rad). Braking (tau against qd) is limited only by
+  the current limit. Thesis 7.3: 0.25 m steps at 1 s need the swing knee at 3.47 rad/s = the no-load
+  speed, "the joint velocities are too high";
 * overload: **assumption** ``T_h`` 5 s, ``h_trip`` 1.6 (walking's alternating SSPs average ~1.3, single
   support of the 48.5 kg robot ~2.1 on the knee).
 
@@ -77,6 +84,10 @@ REG_TORQUE_LIMIT = dict(hip_y=620, hip_r=1240, hip_p=1240, kn_p=1240, an_p=1240,
 # datasheet continuous torque / current: H54-100 on hip_y, H54-200 elsewhere (e-manual dxl_pro_info.yml)
 CONT_TORQUE = dict(hip_y=25.3, hip_r=44.7, hip_p=44.7, kn_p=44.7, an_p=44.7, an_r=44.7)
 CONT_CURRENT = dict(hip_y=5.5, hip_r=9.3, hip_p=9.3, kn_p=9.3, an_p=9.3, an_r=9.3)
+# datasheet no-load speed and continuous speed [rev/min] (the speed-torque line, module docstring)
+RPM = 2.0 * math.pi / 60.0
+NO_LOAD_SPEED = dict(hip_y=33.3, hip_r=33.1, hip_p=33.1, kn_p=33.1, an_p=33.1, an_r=33.1)
+CONT_SPEED = dict(hip_y=29.2, hip_r=29.0, hip_p=29.0, kn_p=29.0, an_p=29.0, an_r=29.0)
 
 # assumption: scales of the gain registers (no PRO formula in the e-manual; see the module docstring)
 SCALE_POS = 1.0  # (1/s) per LSB: K_pp = 32 1/s
@@ -107,6 +118,8 @@ class ServoParams(NamedTuple):
     resolution: Any  # rad, encoder step
     thermal_time: Any  # s
     trip_level: Any  # 1
+    w0: Any  # rad/s, no-load speed (speed-torque line)
+    k_s: Any  # N m s/rad, slope of the speed-torque line: motoring |tau| <= k_s (w0 - |qd|)
 
 
 def default_servo(torque_scale=None, variant: str = "dynamixel") -> ServoParams:
@@ -123,7 +136,9 @@ def default_servo(torque_scale=None, variant: str = "dynamixel") -> ServoParams:
         kpp=_per_joint(REG_POS_P) * SCALE_POS * fp, kvp=_per_joint(REG_VEL_P) * SCALE_VEL_P * fv,
         kvi=_per_joint(REG_VEL_I) * SCALE_VEL_I * fi, v_lim=np.full(N, 17000 * VEL_LSB), tau_lim=tau_lim,
         tau_cont=_per_joint(CONT_TORQUE), backlash=np.full(N, BACKLASH), resolution=np.full(N, PULSE),
-        thermal_time=np.full(N, THERMAL_TIME), trip_level=np.full(N, TRIP_LEVEL))
+        thermal_time=np.full(N, THERMAL_TIME), trip_level=np.full(N, TRIP_LEVEL),
+        w0=_per_joint(NO_LOAD_SPEED) * RPM,
+        k_s=_per_joint(CONT_TORQUE) / ((_per_joint(NO_LOAD_SPEED) - _per_joint(CONT_SPEED)) * RPM))
 
 
 class ServoState(NamedTuple):
@@ -158,6 +173,9 @@ def servo_step(state: ServoState, q_goal, q, qd, p: ServoParams, dt: float, offs
     e = w_cmd - qd
     integ = xp.clip(state.integ + p.kvi * e * dt, -p.tau_lim, p.tau_lim)
     tau = xp.clip(p.kvp * e + integ, -p.tau_lim, p.tau_lim)
+    # back EMF: motoring torque falls linearly to 0 at the no-load speed; braking keeps the current limit
+    t_emf = xp.clip(p.k_s * (p.w0 - xp.abs(qd)), 0.0, p.tau_lim)
+    tau = xp.where(tau * qd > 0.0, xp.clip(tau, -t_emf, t_emf), tau)
     a = dt / p.thermal_time
     heat = state.heat + a * ((tau / p.tau_cont) ** 2 - state.heat)
     tripped = state.tripped | (heat > p.trip_level)

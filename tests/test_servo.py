@@ -32,7 +32,7 @@ def _one(p: SV.ServoParams, j=3, **kw) -> SV.ServoParams:
 def _linear(p):
     """No limits, no play, no quantisation, no trip: the linear cascade."""
     return p._replace(v_lim=p.v_lim * 1e6, tau_lim=p.tau_lim * 1e6, backlash=0 * p.backlash,
-                      resolution=1e-12 + 0 * p.resolution, trip_level=p.trip_level * 1e9)
+                      resolution=1e-12 + 0 * p.resolution, trip_level=p.trip_level * 1e9, w0=p.w0 * 1e6)
 
 
 def test_cascade_matches_its_analytic_step_response():
@@ -57,6 +57,24 @@ def test_cascade_matches_its_analytic_step_response():
         assert qs[int(round(t / dt)) - 1] == pytest.approx(qa, abs=2e-5 * g / 0.05 + 1e-4 * abs(g))
     # the static stiffness is infinite (the integrator): the step is reached without offset
     assert abs(qs[-1] - g) < 1e-3 * g
+
+
+def test_speed_torque_line_of_the_datasheet():
+    """Motoring torque <= k_s (w0 - |qd|): the continuous torque at the continuous speed, 0 at the
+    no-load speed (H54-200: 44.7 N m at 29.0 rev/min, 0 at 33.1 rev/min); braking keeps the current limit."""
+    p = SV.default_servo()
+    rpm = 2 * np.pi / 60
+    np.testing.assert_allclose(p.w0[3], 33.1 * rpm)
+    np.testing.assert_allclose(p.k_s[3] * (p.w0[3] - 29.0 * rpm), 44.7)
+    np.testing.assert_allclose(p.k_s[0] * (p.w0[0] - 29.2 * rpm), 25.3)  # H54-100 on hip_y
+    st = SV.servo_init(np.zeros(12))
+    far = np.full(12, 1.0)  # a far goal: the cascade asks for the full torque
+    for w in (0.0, 29.0 * rpm, 31.0 * rpm, 33.1 * rpm):  # below the velocity limit (3.55 rad/s)
+        _, tau = SV.servo_step(st, far, np.zeros(12), np.full(12, w), p, 1e-3)
+        expect = min(p.tau_lim[3], max(0.0, p.k_s[3] * (p.w0[3] - w)))
+        assert tau[3] == pytest.approx(expect, rel=1e-9, abs=1e-9), w
+        _, tau_b = SV.servo_step(st, -far, np.zeros(12), np.full(12, w), p, 1e-3)  # braking
+        assert tau_b[3] == pytest.approx(-p.tau_lim[3]), w
 
 
 def _run_c(p, goal, n, hold_torque=0.0):
