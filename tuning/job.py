@@ -31,7 +31,7 @@ ROBOTS = ("nominal", "johnny5")
 SCALES = ("linear", "log")
 MODES = ("lexicographic", "weighted")
 GOALS = ("max", "min")
-OPTIMIZERS = ("cmaes", "openai_es", "gradient")
+OPTIMIZERS = ("cmaes", "sep_cmaes", "snes", "openai_es", "gradient")  # tuning.optimizers.KINDS
 BOUNDARY = ("reflect", "clip")
 DTYPES = ("float32", "float64")
 AGGREGATES = ("mean", "max", "min", "rate")
@@ -94,7 +94,7 @@ class Optimizer:
     generations: int = 10
     population: int = 16
     sigma0: float = 0.25  # initial step size in the normalised [0, 1]^d space
-    learning_rate: float = 0.05  # openai_es / gradient (optax.adam)
+    learning_rate: float = 0.05  # openai_es / gradient (optax.adam); cmaes, sep_cmaes and snes do not use it
     boundary: str = "reflect"  # repair of samples outside [0, 1]^d
     fd_check_every: int = 1  # gradient: finite-difference check every k steps (0: never)
     fd_epsilon: float = 1e-3  # normalised units
@@ -190,7 +190,7 @@ weight = float >= 0   scale = float > 0   tolerance = float >= 0   fail_value = 
 metric = as objective terms   max = float   aggregate = "mean" | "max" | "min" | "rate"   threshold = float
 
 [optimizer]
-kind = "cmaes" | "openai_es" | "gradient"
+kind = "cmaes" | "sep_cmaes" | "snes" | "openai_es" | "gradient"   # ES kinds run on evosax (tuning.optimizers)
 generations = int in [1, 100000]   population = int in [2, 100000] (openai_es: even)
 sigma0 = float in (0, 1]   learning_rate = float in (0, 10]   boundary = "reflect" | "clip"
 fd_check_every = int >= 0   fd_epsilon = float in (0, 0.1]   fd_rtol = float > 0   fd_atol = float >= 0

@@ -1,24 +1,60 @@
-"""Optimizers over the normalised box [0, 1]^d, as pure ``ask`` / ``tell`` functions on NamedTuple states.
+"""Optimizers over the normalised box [0, 1]^d, as pure ``ask`` / ``tell`` functions on pytree states.
 
-Every optimizer is rank based: ``tell`` receives the candidates' ranks (0 = best, failures last,
-:func:`tuning.objective.ranks`), never raw fitness values, so a NaN/inf fitness cannot enter the
-state. The state is a pytree of NumPy arrays (checkpointed exactly with :func:`state_to_arrays`).
-All randomness comes from the JAX key passed to ``ask`` (the runner derives it from
-``(seed, generation)``), so a run replays bit for bit.
+The evolution strategies are evosax's (R. T. Lange, "evosax: JAX-based Evolution Strategies",
+arXiv:2212.04180; ``evosax==0.3.2``), behind one adapter, :class:`EvosaxES`:
 
-* :class:`CMAES`: (mu/mu_w, lambda)-CMA-ES of Hansen, "The CMA Evolution Strategy: A Tutorial"
-  (arXiv:1604.00772, 2016), Appendix A / Table 1 default parameters, positive recombination
-  weights. Samples are repaired into the box (:func:`tuning.space.repair`) and the update uses the
-  repaired points ("Lamarckian" repair), so every told point is one that was evaluated.
-* :class:`OpenAIES`: Salimans et al. 2017 natural evolution strategy, antithetic sampling
-  ``theta +- sigma eps``, centred-rank fitness shaping, the gradient estimate
-  ``g = 1 / (P sigma) sum_i u_i eps_i`` fed to ``optax.adam``; ``theta`` projected into the box.
-* :class:`GradientDescent`: ``optax.adam`` on the gradient of a differentiable loss, projected.
+========== ====================================== ==========================================================
+kind       evosax class                           what it is
+========== ====================================== ==========================================================
+cmaes      ``evosax.algorithms.CMA_ES``           (mu/mu_w, lambda)-CMA-ES, Hansen arXiv:1604.00772 eqs. (38)-
+                                                  (58), Table 1, with positive recombination weights only
+sep_cmaes  ``evosax.algorithms.Sep_CMA_ES``       diagonal CMA-ES, Ros & Hansen 2008 (O(d) per sample: many
+                                                  dimensions)
+snes       ``evosax.algorithms.SNES``             separable natural ES, Wierstra et al. 2014 (JMLR 15), per-
+                                                  dimension step sizes (many dimensions)
+openai_es  ``evosax.algorithms.Open_ES``          Salimans et al. 2017 (arXiv:1703.03864): antithetic pairs,
+                                                  centred ranks, gradient ``1/(P sigma) sum_i u_i z_i`` fed to
+                                                  ``optax.adam(learning_rate)``, constant ``sigma = sigma0``
+========== ====================================== ==========================================================
+
+What the adapter adds to evosax (which searches R^d, minimises raw fitness and keeps jax arrays):
+
+* **Box.** Every sample is repaired into [0, 1]^d (:func:`tuning.space.repair`, ``reflect`` or
+  ``clip``) and ``tell`` gives evosax the *repaired* points ("Lamarckian" repair), so every told
+  point is one that was evaluated. CMA-ES's new mean is a convex combination of told points and stays
+  in the box; SNES's and OpenAI-ES's means are clipped into it after each update. The step size is
+  kept in [1e-12, 1] (1 = the box's width; an assumption, not from the papers): ``std_min`` /
+  ``std_max`` of evosax's CMA-ES params, a clip after SNES's update.
+* **No active CMA.** evosax's CMA-ES gives the worst half negative weights by default (Hansen
+  2016 eq. (53)); with the repaired points told, that fails on an optimum in a corner of the box
+  (2-D, P = 8, 200 generations: the centre stays 0.09 from the corner and the step size sits at its
+  bound 1, ``test_active_cmaes_fails_on_a_corner_optimum``), so ``use_negative_weights = False``:
+  positive weights on the best half only, which reaches the corner to 1e-6.
+* **Ranks, not fitness.** ``tell`` receives the candidates' ranks (0 = best, :func:`tuning.objective.ranks`
+  or ``tied_ranks`` for OpenAI-ES) and hands them to evosax as the fitness; every strategy here is
+  rank based, so only the order matters.
+* **Failed candidates are masked.** A rank that is NaN or +-inf marks a failed candidate (the runner
+  sends NaN for an invalid objective key): its shaped fitness is exactly 0, so its point takes no
+  part in the update, and the valid ones are shaped as if it did not exist (CMA-ES: recombination
+  weight of its rank among the valid; SNES: those utilities re-centred to sum 0 over the valid;
+  OpenAI-ES: centred ranks over the valid). evosax's own shaping ranks NaN last instead, which gives
+  a failed point a negative CMA-ES weight (``test_tuning_optimizers`` shows the difference). A
+  generation without a valid candidate leaves the state unchanged.
+* **Exact state.** The state is evosax's state dataclass with NumPy leaves (float32 / int32, as
+  evosax computes them with JAX's default x64 off), checkpointed leaf by leaf with
+  :func:`state_to_arrays`; the strategies run on the CPU device whatever the default device is, so a
+  resumed run repeats the uninterrupted one bit for bit. All randomness comes from the JAX key passed
+  to ``ask`` (the runner derives it from ``(seed, generation)``). evosax's ``best_solution`` /
+  ``best_fitness`` fields hold ranks here and mean nothing; the runner tracks the best candidate.
+
+:class:`GradientDescent` (``kind = "gradient"``) is no ES: ``optax.adam`` on the gradient of a
+differentiable loss, projected into the box.
 """
 
 from __future__ import annotations
 
-import math
+import contextlib
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -27,6 +63,9 @@ from tuning.space import repair
 
 Array = Any
 
+ES_KINDS = ("cmaes", "sep_cmaes", "snes", "openai_es")
+STD_BOUNDS = (1e-12, 1.0)  # step size in box widths (assumption: no search step beyond the box's width)
+
 
 def _normal(key, shape) -> np.ndarray:
     import jax
@@ -34,139 +73,157 @@ def _normal(key, shape) -> np.ndarray:
     return np.asarray(jax.random.normal(key, shape), np.float64)
 
 
-# ------------------------------------------------------------------------------------------ CMA-ES
-class CMAState(NamedTuple):
-    mean: np.ndarray  # (d,) m
-    sigma: np.ndarray  # () step size
-    C: np.ndarray  # (d, d) covariance
-    B: np.ndarray  # (d, d) eigenvectors of C
-    D: np.ndarray  # (d,) sqrt of the eigenvalues of C
-    pc: np.ndarray  # (d,) evolution path of C
-    ps: np.ndarray  # (d,) conjugate evolution path of sigma
-    generation: np.ndarray  # () int64 completed updates
-
-
-class CMAES:
-    """(mu/mu_w, lambda)-CMA-ES in [0, 1]^d (Hansen 2016, eqs. (39)-(47) and Table 1)."""
-
-    def __init__(self, dim: int, population: int, sigma0: float = 0.25, boundary: str = "reflect",
-                 sigma_bounds=(1e-12, 1.0)):
-        n, lam = int(dim), int(population)
-        if n < 1 or lam < 2:
-            raise ValueError(f"CMA-ES needs dim >= 1 and population >= 2, got dim={n}, population={lam}")
-        self.n, self.lam, self.sigma0, self.boundary, self.sigma_bounds = n, lam, float(sigma0), boundary, sigma_bounds
-        mu = lam // 2
-        w = math.log((lam + 1) / 2.0) - np.log(np.arange(1, mu + 1))
-        self.mu, self.w = mu, w / w.sum()
-        self.mueff = 1.0 / np.sum(self.w ** 2)
-        me = self.mueff
-        self.cc = (4 + me / n) / (n + 4 + 2 * me / n)
-        self.cs = (me + 2) / (n + me + 5)
-        self.c1 = 2 / ((n + 1.3) ** 2 + me)
-        self.cmu = min(1 - self.c1, 2 * (me - 2 + 1 / me) / ((n + 2) ** 2 + me))
-        self.damps = 1 + 2 * max(0.0, math.sqrt((me - 1) / (n + 1)) - 1) + self.cs
-        self.chiN = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
-
-    def init(self, x0) -> CMAState:
-        n = self.n
-        x0 = np.asarray(x0, np.float64).reshape(n)
-        return CMAState(mean=x0.copy(), sigma=np.asarray(self.sigma0, np.float64), C=np.eye(n), B=np.eye(n),
-                        D=np.ones(n), pc=np.zeros(n), ps=np.zeros(n), generation=np.asarray(0, np.int64))
-
-    def ask(self, state: CMAState, key):
-        """``(X (lam, d) in [0, 1]^d, aux)``: x_k = repair(m + sigma B D z_k), z_k ~ N(0, I)."""
-        z = _normal(key, (self.lam, self.n))
-        y = z @ (state.B * state.D).T
-        x = repair(state.mean + state.sigma * y, self.boundary)
-        return x, x
-
-    def tell(self, state: CMAState, aux, ranks) -> CMAState:
-        x = np.asarray(aux, np.float64)
-        n, cs, cc, c1, cmu, me = self.n, self.cs, self.cc, self.c1, self.cmu, self.mueff
-        order = np.argsort(np.asarray(ranks), kind="stable")[: self.mu]
-        m_old, sigma = state.mean, float(state.sigma)
-        y = (x[order] - m_old) / sigma  # (mu, d)
-        y_w = self.w @ y  # eq. (41)
-        mean = m_old + sigma * y_w  # eq. (42), c_m = 1
-        invsqrtC = (state.B / state.D) @ state.B.T
-        ps = (1 - cs) * state.ps + math.sqrt(cs * (2 - cs) * me) * (invsqrtC @ y_w)  # eq. (43)
-        g = int(state.generation) + 1
-        hsig = float(np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * g)) / self.chiN < 1.4 + 2 / (n + 1))
-        pc = (1 - cc) * state.pc + hsig * math.sqrt(cc * (2 - cc) * me) * y_w  # eq. (45)
-        dh = (1 - hsig) * cc * (2 - cc)
-        C = ((1 - c1 - cmu + c1 * dh) * state.C + c1 * np.outer(pc, pc)
-             + cmu * (y.T * self.w) @ y)  # eq. (47)
-        C = 0.5 * (C + C.T)
-        sigma = sigma * math.exp((cs / self.damps) * (np.linalg.norm(ps) / self.chiN - 1))  # eq. (44)
-        sigma = float(np.clip(sigma, *self.sigma_bounds))
-        evals, B = np.linalg.eigh(C)
-        evals = np.maximum(evals, 1e-20)
-        return CMAState(mean=mean, sigma=np.asarray(sigma), C=C, B=B, D=np.sqrt(evals), pc=pc, ps=ps,
-                        generation=np.asarray(g, np.int64))
-
-    def center(self, state: CMAState) -> np.ndarray:
-        return repair(state.mean, self.boundary)
-
-    def summary(self, state: CMAState) -> dict:
-        return {"sigma": float(state.sigma), "axis_ratio": float(state.D.max() / state.D.min())}
-
-
-# ------------------------------------------------------------------------------------------ OpenAI-ES
 def _to_numpy_tree(tree):
     import jax
 
     return jax.tree_util.tree_map(lambda a: np.asarray(a), tree)
 
 
-class ESState(NamedTuple):
-    theta: np.ndarray  # (d,) search distribution centre in [0, 1]^d
-    opt_state: Any  # optax state (NumPy leaves)
-    generation: np.ndarray
+def _on_cpu():
+    """Run the strategy on the CPU device (the same numbers on a GPU machine and a CPU one)."""
+    import jax
+
+    try:
+        return jax.default_device(jax.devices("cpu")[0])
+    except RuntimeError:  # JAX_PLATFORMS without cpu
+        return contextlib.nullcontext()
 
 
-class OpenAIES:
-    """OpenAI-ES (Salimans et al. 2017) with antithetic pairs, centred ranks and ``optax.adam``."""
+# ------------------------------------------------------------------------------------------ fitness shaping
+def _valid_ranks(fitness):
+    """(ok, r): r = 0-based rank among the finite entries (ties averaged), failed entries after them."""
+    import jax
+    import jax.numpy as jnp
 
-    def __init__(self, dim: int, population: int, sigma0: float = 0.1, learning_rate: float = 0.05,
+    ok = jnp.isfinite(fitness)
+    return ok, jax.scipy.stats.rankdata(jnp.where(ok, fitness, jnp.inf)) - 1.0
+
+
+def masked_weights(population, fitness, state, params):
+    """CMA-ES / Sep-CMA-ES: ``w_i = weights[rank of i among the valid]``, 0 for a failed candidate."""
+    import jax.numpy as jnp
+
+    ok, r = _valid_ranks(fitness)
+    return jnp.where(ok, params.weights[r.astype(jnp.int32)], 0.0)
+
+
+def masked_centred_utilities(population, fitness, state, params):
+    """SNES: the utilities of the valid candidates' ranks, minus their mean over the valid (sum 0), 0
+    for a failed one (evosax's utilities already sum to 0 when every candidate is valid)."""
+    import jax.numpy as jnp
+
+    ok, r = _valid_ranks(fitness)
+    u = jnp.where(ok, params.weights[r.astype(jnp.int32)], 0.0)
+    n = jnp.maximum(jnp.sum(ok), 1)
+    return jnp.where(ok, u - jnp.sum(u) / n, 0.0)
+
+
+def masked_centred_ranks(population, fitness, state, params):
+    """OpenAI-ES: ``u_i = r_i / (n_valid - 1) - 1/2`` over the valid (best -1/2), 0 for a failed one."""
+    import jax.numpy as jnp
+
+    ok, r = _valid_ranks(fitness)
+    n = jnp.sum(ok)
+    return jnp.where(ok & (n > 1), r / jnp.maximum(n - 1, 1) - 0.5, 0.0)
+
+
+# ------------------------------------------------------------------------------------------ evosax adapter
+@functools.lru_cache(maxsize=None)
+def _strategy(kind: str, dim: int, population: int, sigma0=None, learning_rate=None):
+    """One evosax strategy object per configuration (``sigma0`` / ``learning_rate``: OpenAI-ES only,
+    they are baked into its ``std_schedule`` / optax optimizer): its jitted ask/tell compile once."""
+    import jax.numpy as jnp
+    import optax
+    from evosax.algorithms import CMA_ES, SNES, Open_ES, Sep_CMA_ES
+
+    sol = jnp.zeros(dim)
+    if kind == "cmaes":
+        es = CMA_ES(population, sol, fitness_shaping_fn=masked_weights)
+        es.use_negative_weights = False  # positive weights only: active CMA fails with box repair (module doc)
+        return es
+    if kind == "sep_cmaes":
+        return Sep_CMA_ES(population, sol, fitness_shaping_fn=masked_weights)
+    if kind == "snes":
+        return SNES(population, sol, fitness_shaping_fn=masked_centred_utilities)
+    if kind == "openai_es":
+        return Open_ES(population, sol, use_antithetic_sampling=True, optimizer=optax.adam(learning_rate),
+                       std_schedule=optax.constant_schedule(sigma0), fitness_shaping_fn=masked_centred_ranks)
+    raise ValueError(f"unknown evolution strategy {kind!r}; expected one of {list(ES_KINDS)}")
+
+
+class EvosaxES:
+    """An evosax strategy searching [0, 1]^d: ``init(x0)``, ``ask(state, key) -> (X, aux)``,
+    ``tell(state, aux, ranks) -> state`` (module docstring: box, ranks, masking, exact state)."""
+
+    def __init__(self, kind: str, dim: int, population: int, sigma0: float = 0.25, learning_rate: float = 0.05,
                  boundary: str = "reflect"):
-        if population % 2 or population < 2:
-            raise ValueError(f"OpenAI-ES needs an even population >= 2 (antithetic pairs), got {population}")
-        import optax
-
-        self.n, self.P, self.sigma, self.boundary = int(dim), int(population), float(sigma0), boundary
-        self.tx = optax.adam(learning_rate)
-
-    def init(self, x0) -> ESState:
+        n, lam = int(dim), int(population)
+        if kind not in ES_KINDS:
+            raise ValueError(f"unknown evolution strategy {kind!r}; expected one of {list(ES_KINDS)}")
+        if n < 1 or lam < 2:
+            raise ValueError(f"{kind} needs dim >= 1 and population >= 2, got dim={n}, population={lam}")
+        if kind == "openai_es" and lam % 2:
+            raise ValueError(f"openai_es needs an even population (antithetic pairs), got {lam}")
+        repair(np.zeros(1), boundary)  # refuses an unknown boundary mode now, not at the first ask
         import jax.numpy as jnp
 
-        theta = np.asarray(x0, np.float64).reshape(self.n)
-        return ESState(theta, _to_numpy_tree(self.tx.init(jnp.asarray(theta, jnp.float32))),
-                       np.asarray(0, np.int64))
+        self.kind, self.n, self.P, self.sigma0, self.boundary = kind, n, lam, float(sigma0), boundary
+        es_args = (float(sigma0), float(learning_rate)) if kind == "openai_es" else ()
+        self.es = _strategy(kind, n, lam, *es_args)
+        p = self.es.default_params
+        if kind in ("cmaes", "sep_cmaes", "snes"):
+            p = p.replace(std_init=jnp.asarray(self.sigma0, jnp.float32))
+        if kind in ("cmaes", "sep_cmaes"):
+            p = p.replace(std_min=STD_BOUNDS[0], std_max=STD_BOUNDS[1])
+        self.params = p
+        self._key0 = np.zeros(2, np.uint32)  # evosax's init/tell take a key these strategies do not use
 
-    def ask(self, state: ESState, key):
-        """``X = repair(theta +- sigma eps)``, ``eps`` (P/2, d) ~ N(0, I); aux = the signed eps (P, d)."""
-        half = _normal(key, (self.P // 2, self.n))
-        eps = np.concatenate([half, -half], axis=0)
-        return repair(state.theta + self.sigma * eps, self.boundary), eps
+    # -------------------------------------------------------------------------------------- ask / tell
+    def init(self, x0):
+        x0 = np.asarray(x0, np.float32).reshape(self.n)
+        with _on_cpu():
+            return self._finish(self.es.init(self._key0, x0, self.params))
 
-    def tell(self, state: ESState, aux, ranks) -> ESState:
-        """u_i = rank_i / (P - 1) - 1/2 (best -1/2); loss gradient g = sum u_i eps_i / (P sigma)."""
-        import jax.numpy as jnp
-        import optax
+    def ask(self, state, key):
+        """``(X (P, d) float64 in [0, 1]^d, aux)``: X = repair(evosax sample) (float32 values)."""
+        with _on_cpu():
+            pop, asked = self.es.ask(np.asarray(key), state, self.params)
+        x = repair(np.asarray(pop, np.float32), self.boundary).astype(np.float32)
+        return x.astype(np.float64), (x, _to_numpy_tree(asked))
 
-        r = np.asarray(ranks, np.float64)
-        u = r / (self.P - 1) - 0.5
-        g = (u @ np.asarray(aux)) / (self.P * self.sigma)
-        updates, opt_state = self.tx.update(jnp.asarray(g, jnp.float32), state.opt_state)
-        theta = np.asarray(optax.apply_updates(jnp.asarray(state.theta, jnp.float32), updates), np.float64)
-        return ESState(np.clip(theta, 0.0, 1.0), _to_numpy_tree(opt_state),
-                       np.asarray(int(state.generation) + 1, np.int64))
+    def tell(self, state, aux, ranks):
+        """The state after the candidates' ranks (0 = best; NaN / inf = failed, masked out)."""
+        x, asked = aux
+        r = np.asarray(ranks, np.float32)
+        if r.shape != (self.P,):
+            raise ValueError(f"tell needs {self.P} ranks, got shape {r.shape}")
+        if not np.any(np.isfinite(r)):
+            return state  # every candidate failed: nothing to learn from
+        with _on_cpu():
+            new, _ = self.es.tell(self._key0, x, r, asked, self.params)
+        return self._finish(new)
 
-    def center(self, state: ESState) -> np.ndarray:
-        return np.clip(state.theta, 0.0, 1.0)
+    def _finish(self, state):
+        """NumPy leaves (exact checkpoints, no weak types); SNES / OpenAI-ES means and SNES steps bounded."""
+        s = _to_numpy_tree(state)
+        if self.kind in ("snes", "openai_es"):
+            s = s.replace(mean=np.clip(s.mean, np.float32(0), np.float32(1)))
+        if self.kind == "snes":
+            s = s.replace(std=np.clip(s.std, np.float32(STD_BOUNDS[0]), np.float32(STD_BOUNDS[1])))
+        return s
 
-    def summary(self, state: ESState) -> dict:
-        return {"sigma": self.sigma}
+    def center(self, state) -> np.ndarray:
+        return repair(np.asarray(state.mean, np.float64), self.boundary)
+
+    def summary(self, state) -> dict:
+        std = np.asarray(state.std, np.float64)
+        out = {"sigma": float(std.max())} if std.ndim else {"sigma": float(std)}
+        if std.ndim:
+            out["sigma_min"] = float(std.min())
+        if self.kind in ("cmaes", "sep_cmaes"):
+            D = np.asarray(state.D, np.float64)
+            out["axis_ratio"] = float(D.max() / D.min())
+        return out
 
 
 # ------------------------------------------------------------------------------------------ gradient
@@ -211,16 +268,17 @@ class GradientDescent:
         return {}
 
 
+KINDS = ES_KINDS + ("gradient",)  # tuning.job.OPTIMIZERS names the same kinds
+
+
 def make(job, dim: int):
-    """The optimizer a job names (``optimizer.kind``)."""
+    """The optimizer a job names (``optimizer.kind``, one of :data:`KINDS`)."""
     o = job.optimizer
-    if o.kind == "cmaes":
-        return CMAES(dim, o.population, o.sigma0, o.boundary)
-    if o.kind == "openai_es":
-        return OpenAIES(dim, o.population, o.sigma0, o.learning_rate, o.boundary)
     if o.kind == "gradient":
         return GradientDescent(dim, o.learning_rate)
-    raise ValueError(f"unknown optimizer kind {o.kind!r}")
+    if o.kind in ES_KINDS:
+        return EvosaxES(o.kind, dim, o.population, o.sigma0, o.learning_rate, o.boundary)
+    raise ValueError(f"unknown optimizer kind {o.kind!r}; expected one of {list(KINDS)}")
 
 
 # ------------------------------------------------------------------------------------------ checkpoint io
@@ -239,6 +297,7 @@ def state_from_arrays(template, arrays) -> Any:
     if len(leaves) != len(arrays):
         raise ValueError(f"checkpoint has {len(arrays)} optimizer arrays, this optimizer {len(leaves)}")
     for i, (a, b) in enumerate(zip(leaves, arrays)):
-        if np.shape(a) != np.shape(b):
-            raise ValueError(f"checkpoint optimizer array {i} has shape {np.shape(b)}, expected {np.shape(a)}")
+        if np.shape(a) != np.shape(b) or np.asarray(a).dtype != np.asarray(b).dtype:
+            raise ValueError(f"checkpoint optimizer array {i} is {np.asarray(b).dtype} {np.shape(b)}, this optimizer's "
+                             f"{np.asarray(a).dtype} {np.shape(a)}")
     return jax.tree_util.tree_unflatten(treedef, [np.asarray(b) for b in arrays])

@@ -3,10 +3,11 @@
 One generation ``g`` = ask the optimizer for P candidates in [0, 1]^d, map them to Params (never
 outside the declared bounds: checked before every evaluation), evaluate them on the job's
 scenario mix, order them (:mod:`tuning.objective`: failures and NaN last), tell the optimizer the
-ranks, append one JSON line to ``DIR/log.jsonl`` and write ``DIR/checkpoint.npz`` atomically
-(temp file + ``os.replace``). Every generation's key is ``fold_in(fold_in(key(seed), 0), g)`` and
-the optimizer state round-trips exactly, so ``--resume`` after a kill continues from the last
-completed generation and ends bit for bit where an uninterrupted run ends.
+ranks (an invalid candidate's rank as NaN: :mod:`tuning.optimizers` masks it out), append one
+JSON line to ``DIR/log.jsonl`` and write ``DIR/checkpoint.npz`` atomically (temp file +
+``os.replace``). Every generation's key is ``fold_in(fold_in(key(seed), 0), g)`` and the optimizer
+state round-trips exactly, so ``--resume`` after a kill continues from the last completed generation
+and ends bit for bit where an uninterrupted run ends.
 
 After the last generation: the best candidate (best key over every evaluated candidate), the
 optimizer's final centre and the baseline presets are evaluated on the same fresh held-out
@@ -48,7 +49,7 @@ from tuning import scenarios as SC
 from tuning.job import Job
 from tuning.space import SearchSpace
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: evosax optimizer states (format 1 held the hand-written CMA-ES / OpenAI-ES states)
 TRAIN_STREAM, FD_STREAM, HELDOUT_STREAM = 0, 1, 2
 N_BOOT = 2000  # bootstrap resamples of the held-out rollouts (verdict and intervals)
 SEARCHED = ("tuned", "final_centre")  # the held-out rows that come from the search
@@ -128,6 +129,10 @@ def load_checkpoint(path: Path, template) -> tuple:
         meta = json.loads(str(z["meta"]))
         opt = [z[k] for k in sorted(k for k in z.files if k.startswith("opt_"))]
         best_unit, best_key = z["best_unit"].copy(), z["best_key"].copy()
+    if meta.get("format") != CHECKPOINT_FORMAT:
+        raise ResumeError(f"{path} is checkpoint format {meta.get('format')!r}, this runner resumes format "
+                          f"{CHECKPOINT_FORMAT} only (its optimizer state is evosax's since format 2): "
+                          "run the job again into another --out")
     return meta, best_unit, best_key, OPT.state_from_arrays(template, opt)
 
 
@@ -479,7 +484,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
                 outcome = evaluator(params, scen, k_eval)
                 fit = OBJ.evaluate(job, outcome, weights)
                 r = OBJ.tied_ranks(fit.keys) if job.optimizer.kind == "openai_es" else OBJ.ranks(fit.keys)
-                state = opt.tell(state, aux, r)
+                state = opt.tell(state, aux, np.where(fit.valid, r, np.nan))  # NaN: masked out of the update
                 extra = {}
             gb = int(np.argmin(OBJ.ranks(fit.keys)))
             if fit.valid[gb] and (best["generation"] < 0 or OBJ.better(fit.keys[gb], best["key"])):
