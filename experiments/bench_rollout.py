@@ -26,13 +26,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "default_gait", servo: str = "spring"):
+def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "default_gait", servo: str = "spring",
+                sole: str = "rubber"):
     import jax
 
     from jaxwalk import gait, robot, sim
 
     t_setup = time.perf_counter()
-    model = robot.load_model("johnny5")
+    model = robot.load_model("johnny5", sole=sole)
     mx = robot.put_model(model)
     scen, n_ticks, _ = sim.make_scenarios(scenario, "thesis", batch, 0, model)
     n_ticks = min(n_ticks, int(round(seconds / sim.DT)))
@@ -69,7 +70,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=2.0,
                     help="simulated plan seconds per rollout for the sweep (+ the 2 s start-up; ticks counts both)")
     ap.add_argument("--controller", default="robotis", choices=("open_loop", "robotis", "thesis"))
-    ap.add_argument("--servos", default="spring", help="servo models side by side, e.g. spring,dynamixel")
+    ap.add_argument("--servos", default="spring", help="models side by side, SERVO[:SOLE] (sole rubber by default), "
+                    "e.g. spring:rigid,dynamixel_soft:rubber")
     ap.add_argument("--generation", default="4096x10", help="BATCHxSECONDS of the timed generation ('' to skip)")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
@@ -78,19 +80,20 @@ def main(argv=None) -> int:
     dev = jax.devices()[0]
     print(f"device {dev.platform}:{getattr(dev, 'device_kind', dev)} x{jax.device_count()}, host cores {os.cpu_count()}")
     rows = []
-    hdr = (f"{'servo':>14} {'batch':>6} {'ticks':>6} {'closed-loop ticks/s':>20} {'closed-loop steps/s':>20} "
+    hdr = (f"{'servo:sole':>21} {'batch':>6} {'ticks':>6} {'closed-loop ticks/s':>20} {'closed-loop steps/s':>20} "
            f"{'raw MJX steps/s':>16} {'overhead':>9} {'compile[s]':>10} {'setup[s]':>8} {'success':>8}")
     print(hdr)
     print("-" * len(hdr))
     raws = {}
     for b, servo in [(int(x), s) for x in args.batches.split(",") if x.strip() for s in args.servos.split(",")]:
-        cl = closed_loop(b, args.seconds, args.controller, servo=servo)
+        sv, _, sole = servo.partition(":")
+        cl = closed_loop(b, args.seconds, args.controller, servo=sv, sole=sole or "rubber")
         if b not in raws:
-            raws[b] = raw_physics(b, cl["n_ticks"] * 4)
+            raws[b] = raw_physics(b, cl["n_ticks"] * 4)  # raw MJX of the rubber-sole model
         raw = raws[b]
         over = raw["steps_per_s"] / cl["steps_per_s"] - 1.0
         rows.append(dict(servo=servo, closed_loop=cl, raw=raw, overhead=over))
-        print(f"{servo:>14} {b:6d} {cl['n_ticks']:6d} {cl['ticks_per_s']:20.0f} {cl['steps_per_s']:20.0f} "
+        print(f"{servo:>21} {b:6d} {cl['n_ticks']:6d} {cl['ticks_per_s']:20.0f} {cl['steps_per_s']:20.0f} "
               f"{raw['steps_per_s']:16.0f} {over:9.1%} {cl['compile_s']:10.1f} {cl['setup_s']:8.1f} {cl['success']:8.2f}", flush=True)
     gen = None
     if args.generation:
