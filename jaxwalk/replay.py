@@ -615,8 +615,9 @@ def _log_rollout(rec, lg, root, label, y_shift, model, terrain=None, controller=
 
 # ------------------------------------------------------------------------------------ blueprint
 def make_blueprint(roots: Sequence[str], labels: Sequence[str]):
-    """3D view of all rollouts on the left; on the right one tab per rollout with its time series
-    (F/T, IMU, ZMP, CoM/CoB, corrections, phases, safety, events), plus a comparison tab."""
+    """3D view of all rollouts on the left, below it the info text of each rollout (one tab each);
+    on the right one tab per rollout with its time series (F/T, IMU, ZMP, CoM/CoB, corrections,
+    phases, safety, events), plus a comparison tab."""
     import rerun.blueprint as rrb
 
     def ts(origin, name, contents="$origin/**"):
@@ -645,11 +646,13 @@ def make_blueprint(roots: Sequence[str], labels: Sequence[str]):
                 grid_columns=2),
             rrb.TextLogView(origin=f"{r}/events", name="events"),
             row_shares=[4, 1], name=lab))
+    # one text view per rollout: a TextDocumentView shows one document only (the web viewer says so)
+    infos = [rrb.TextDocumentView(origin=f"{r}/info", name="info" if len(roots) == 1 else f"info: {lab}")
+             for r, lab in zip(roots, labels)]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(rrb.Spatial3DView(origin="/", name="rollouts", contents=[f"{r}/world/**" for r in roots]),
-                         rrb.TextDocumentView(origin=f"{roots[0]}/info", name="info",
-                                              contents=[f"{r}/info" for r in roots]), row_shares=[5, 1]),
+                         infos[0] if len(infos) == 1 else rrb.Tabs(*infos, active_tab=0), row_shares=[5, 1]),
             rrb.Tabs(*tabs, active_tab=0),
             column_shares=[3, 2]),
         rrb.TimePanel(state="expanded"), rrb.SelectionPanel(state="collapsed"), rrb.BlueprintPanel(state="collapsed"))

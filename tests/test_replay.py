@@ -343,6 +343,8 @@ def test_blueprint_views(written):
             views.add((rb.column("ViewBlueprint:display_name").to_pylist()[0][0],
                        rb.column("ViewBlueprint:space_origin").to_pylist()[0][0]))
     assert ("rollouts", "/") in views
+    for i, lab in zip((0, 2, 1), "abc"):  # one info view per rollout: a text view shows one document
+        assert (f"info: {lab}", f"/rollout_{i}/info") in views
     for i in range(3):
         assert {("events", f"/rollout_{i}/events"), ("F/T right Fz [N]", f"/rollout_{i}/ft/right/fz"),
                 ("ZMP y [m]", f"/rollout_{i}/zmp/y"), ("CoB corrections", f"/rollout_{i}/corrections/cob")} <= views
