@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -274,19 +275,74 @@ def _cmd_tune(args) -> int:
 
 
 def _cmd_replay(args) -> int:
+    path = Path(args.run_dir)
+    if args.web:
+        return _serve_replay(args, path)
+    if path.is_file():
+        raise UserError(f"{path} is a file: give --web to serve a recording in the browser "
+                        f"(or open it with: rerun {path}); without --web, DIR is a tuning run's --out directory")
+    _setup_jax()
+    return 2 if _render_replay(path) is None else 0
+
+
+def _render_replay(run_dir):
+    """Render a tuning run's deferred replay here (``tuning.runner.render_replay``) and say where
+    it is; None after printing the one-line error."""
     from jaxwalk.export import ExportError
     from tuning.runner import ResumeError, render_replay
 
     try:
-        res = render_replay(args.run_dir)
+        res = render_replay(run_dir)
     except (ResumeError, ExportError) as e:
         print(f"jaxwalk replay: {_one_line(e)}", file=sys.stderr)
-        return 2
+        return None
     print(f"replay: {res['path']}")
     for lab, m in res["mismatch"].items():
         print(f"note: the {lab} rollout re-simulated here {'succeeds' if m['replay'] else 'fails'}, "
               f"in the run it {'succeeded' if m['run'] else 'failed'} (another backend rounds differently)")
-    return 0
+    return res
+
+
+def _serve_replay(args, path) -> int:
+    """``jaxwalk replay FILE.rrd --web`` (or a run DIR: its replay, rendered first if it was
+    deferred): rerun's web viewer on 127.0.0.1 (:func:`jaxwalk.replay.serve_web`) until Ctrl-C."""
+    from jaxwalk import replay
+
+    if path.is_dir():
+        rrd = path / "replay" / "replay.rrd"
+        if not rrd.is_file():
+            print(f"{rrd} does not exist yet: rendering the run's replay first", flush=True)
+            _setup_jax()
+            res = _render_replay(path)
+            if res is None:
+                return 2
+            rrd = Path(res["path"])
+        path = rrd
+    proc = replay.serve_web(path, args.port, args.grpc_port)  # refuses a missing file, a port in use
+    try:
+        if not replay.wait_for_port(args.port, 60.0, proc):
+            proc.terminate()
+            raise UserError(f"the rerun web viewer did not start (exit status {proc.wait()}): see its lines above")
+        url = replay.web_viewer_url(args.port, args.grpc_port)
+        print(f"serving {path} in rerun's web viewer: {url}", flush=True)
+        print("(Ctrl-C stops it; from another machine: ssh -L "
+              f"{args.port}:127.0.0.1:{args.port} -L {args.grpc_port}:127.0.0.1:{args.grpc_port} ...)", flush=True)
+        if not args.no_open:
+            import webbrowser
+
+            if not webbrowser.open(url):
+                print("no browser found here: open the address above yourself", flush=True)
+        return proc.wait()
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
 
 
 def _cmd_cache(args) -> int:
@@ -378,8 +434,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-wall", type=float, default=None, metavar="S",
                    help="wall-clock budget [s]: stop the generations in time for the held-out comparison")
     p.set_defaults(func=_cmd_tune)
-    p = sub.add_parser("replay", help="render a tuning run's deferred replay (made where rerun-sdk was missing)")
-    p.add_argument("run_dir", metavar="DIR", help="the tuning run's --out directory")
+    p = sub.add_parser("replay", help="render a tuning run's deferred replay (made where rerun-sdk was missing), "
+                       "or --web: serve a recording in rerun's web viewer")
+    p.add_argument("run_dir", metavar="DIR|FILE.rrd", help="the tuning run's --out directory; with --web also a "
+                   ".rrd file (jaxwalk simulate --rrd)")
+    p.add_argument("--web", action="store_true", help="serve the recording (a run's replay/replay.rrd, rendered "
+                   "first if deferred) in rerun's web viewer on 127.0.0.1 and print its address; Ctrl-C stops it")
+    p.add_argument("--port", type=int, default=9090, help="with --web: the viewer page's HTTP port (default 9090)")
+    p.add_argument("--grpc-port", type=int, default=9876,
+                   help="with --web: the port of the gRPC server holding the recording (default 9876)")
+    p.add_argument("--no-open", action="store_true", help="with --web: print the address, open no browser")
     p.set_defaults(func=_cmd_replay)
     p = sub.add_parser("cache", help="show (or --clear) the persistent JAX compilation cache; override its folder "
                        "with JAXWALK_JAX_CACHE=DIR, disable it with JAXWALK_JAX_CACHE=off")
@@ -401,8 +465,8 @@ def main(argv=None) -> int:
     if getattr(args, "seconds", 1.0) <= 0:
         ap.error(f"--seconds must be > 0, got {args.seconds}")
     try:
-        if args.command in ("model", "simulate", "tune", "replay"):
-            _setup_jax()
+        if args.command in ("model", "simulate", "tune"):
+            _setup_jax()  # replay: only where it renders (not to serve a file with --web)
         return args.func(args)
     except Exception as e:
         if not isinstance(e, _user_error_types()):

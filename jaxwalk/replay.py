@@ -43,10 +43,21 @@ readings alike.
 :func:`read_rrd` reads a file back (``rerun.chunk.RrdReader``, no query server needed) and
 :func:`select_rollouts` picks best / median / worst rollouts of a batch. This module does not
 import JAX.
+
+The web viewer (issue 18): :func:`serve_web` serves a recording in rerun's web viewer (the rerun
+CLI that the rerun-sdk wheel ships, ``rerun --serve-web FILE``: an HTTP server for the viewer and a
+gRPC server holding the recording, both on 127.0.0.1) and :func:`web_viewer_url` is the page that
+opens it; ``jaxwalk replay FILE.rrd --web`` runs both. :func:`screenshot_web` loads such a page in
+headless Chromium (the Debian package, driven over the Chrome DevTools Protocol) and saves a PNG
+(the test of the viewer, ``docs/replay.png``).
 """
 
 from __future__ import annotations
 
+import os
+import socket
+import subprocess
+import time
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -677,7 +688,7 @@ def entity_root(label: str, i: int) -> str:
 
 def write_rrd(path, log, info: Optional[dict] = None, indices: Optional[Sequence[int]] = None,
               labels: Optional[Sequence[str]] = None, outcome=None, scenarios=None, terrain=None, model=None,
-              spacing: float = DEFAULT_SPACING, application_id: str = "jaxwalk", blueprint: bool = True,
+              spacing: float = DEFAULT_SPACING, application_id: str = "jaxwalk", blueprint=True,
               numbers: Optional[Sequence[int]] = None, progress=None) -> Path:
     """Write rollouts of a batch :class:`jaxwalk.sim.Log` (NumPy, axes ``(B, n_ticks, ...)``) to ``path``.
 
@@ -689,8 +700,10 @@ def write_rrd(path, log, info: Optional[dict] = None, indices: Optional[Sequence
     batch axis instead; none of them: flat floor only. ``model``: the MjModel the rollouts used
     (default ``johnny5``). Rollout ``j`` of the selection is drawn ``j * spacing`` m along +y.
     Entity roots: :func:`entity_root` of each label and rollout number (``numbers``, default the
-    indices: e.g. the held-out rollout numbers of a tuning replay). ``progress(k, n, label)``: after
-    each rollout written. Returns the path.
+    indices: e.g. the held-out rollout numbers of a tuning replay). ``blueprint``: True for
+    :func:`make_blueprint`, False for none (the viewer lays the views out itself), or a
+    ``rerun.blueprint.Blueprint`` of your own. ``progress(k, n, label)``: after each rollout
+    written. Returns the path.
     """
     import rerun as rr
 
@@ -734,7 +747,9 @@ def write_rrd(path, log, info: Optional[dict] = None, indices: Optional[Sequence
     roots = [entity_root(lab, n) for lab, n in zip(labels, numbers)]
     if len(set(roots)) != len(roots):
         raise ValueError(f"entity roots {roots} repeat: give distinct labels or numbers")
-    rec.save(str(path), default_blueprint=make_blueprint(roots, labels) if blueprint else None)
+    if blueprint is True:
+        blueprint = make_blueprint(roots, labels)
+    rec.save(str(path), default_blueprint=blueprint or None)
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for j, (i, root, lab) in enumerate(zip(indices, roots, labels)):
         lg = _take(log, i)
@@ -819,3 +834,188 @@ def write_simulation(path, outcome, log, info: Optional[dict] = None, indices: O
     :func:`select_rollouts`; one rollout when the batch has one) side by side, or ``indices``.
     Keyword arguments go to :func:`write_rrd`."""
     return write_rrd(path, log, info, indices=indices, labels=labels, outcome=outcome, **kw)
+
+
+# ------------------------------------------------------------------------------------ web viewer
+WEB_PORT, GRPC_PORT = 9090, 9876  # rerun's own defaults: the viewer's HTTP page, the recording's gRPC server
+HOST = "127.0.0.1"  # both servers listen here only (reach them from elsewhere through ssh -L)
+CHROMIUM = "/usr/bin/chromium"  # the Debian package
+# Headless, no sandbox (root in CI), WebGL on SwiftShader (no GPU: the viewer says "Software rasterizer"),
+# nothing fetched from the network, a fresh profile per call (added by screenshot_web).
+CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars",
+                  "--remote-debugging-port=0")
+
+
+def rerun_cli() -> Path:
+    """The rerun CLI binary that the rerun-sdk wheel ships (``rerun_cli/rerun``, the one behind the
+    ``rerun`` command); ``$RERUN_CLI_PATH`` overrides it, as it does for ``rerun``."""
+    if os.environ.get("RERUN_CLI_PATH"):
+        return Path(os.environ["RERUN_CLI_PATH"])
+    import rerun_cli
+
+    exe = Path(rerun_cli.__file__).with_name("rerun")
+    if not exe.is_file():
+        raise FileNotFoundError(2, "the rerun CLI binary is missing from rerun-sdk (pip install rerun-sdk==0.41.0)",
+                                str(exe))
+    return exe
+
+
+def web_viewer_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
+    """The page of :func:`serve_web`: the viewer at ``http://127.0.0.1:WEB_PORT`` opening the
+    recording of the gRPC server (``?url=rerun+http://127.0.0.1:GRPC_PORT/proxy``)."""
+    from urllib.parse import quote
+
+    return f"http://{HOST}:{web_port}/?url={quote(f'rerun+http://{HOST}:{grpc_port}/proxy', safe='')}"
+
+
+def port_free(port: int) -> bool:
+    """Whether ``127.0.0.1:port`` can be listened on now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((HOST, int(port)))
+        except OSError:
+            return False
+    return True
+
+
+def wait_for_port(port: int, timeout: float = 30.0, proc: Optional[subprocess.Popen] = None) -> bool:
+    """Wait until something listens on ``127.0.0.1:port`` (False after ``timeout`` s or when ``proc`` ended)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc is not None and proc.poll() is not None:
+            return False
+        try:
+            with socket.create_connection((HOST, int(port)), timeout=1.0):
+                return True
+        except OSError:
+            time.sleep(0.2)
+    return False
+
+
+def serve_web(path, web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT, **popen) -> subprocess.Popen:
+    """Serve the recording ``path`` in rerun's web viewer: starts the rerun-sdk CLI,
+    ``rerun --serve-web FILE --web-viewer-port WEB_PORT --port GRPC_PORT --bind 127.0.0.1``, which
+    loads the file (its blueprint included) into a gRPC server and hosts the viewer's page; open
+    :func:`web_viewer_url` in a browser. Returns the server process (it runs until terminated);
+    ``popen`` goes to ``subprocess.Popen``. Refuses a missing file, one that is not an ``.rrd`` and
+    a port in use (OSError, before anything starts)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(2, "no such recording" if not path.exists() else "not a file", str(path))
+    if path.suffix != ".rrd":
+        raise OSError(f"{path}: not a rerun recording (.rrd)")
+    for opt, port in (("port", web_port), ("grpc-port", grpc_port)):
+        if not 0 < int(port) < 65536:
+            raise OSError(f"--{opt} {port}: a port is 1 .. 65535")
+        if not port_free(port):
+            raise OSError(f"--{opt} {port}: {HOST}:{port} is in use (another viewer?); give another --{opt}")
+    cmd = [str(rerun_cli()), "--serve-web", str(path), "--web-viewer-port", str(int(web_port)),
+           "--port", str(int(grpc_port)), "--bind", HOST]
+    return subprocess.Popen(cmd, **popen)
+
+
+class _Cdp:
+    """The few Chrome DevTools Protocol calls :func:`screenshot_web` needs (one page, over websockets)."""
+
+    def __init__(self, ws):
+        self.ws = ws  # a websockets.sync.client connection
+        self.n = 0
+
+    def __call__(self, method: str, timeout: float = 60.0, **params):
+        import json
+
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:  # events arrive in between; only the answer counts
+            msg = json.loads(self.ws.recv(timeout=timeout))
+            if msg.get("id") == self.n:
+                if "error" in msg:
+                    raise RuntimeError(f"Chromium {method}: {msg['error']}")
+                return msg["result"]
+
+    def eval(self, js: str):
+        res = self("Runtime.evaluate", expression=js, returnByValue=True)
+        if "exceptionDetails" in res:
+            raise RuntimeError(f"Chromium: {js}: {res['exceptionDetails'].get('text')}")
+        return res["result"].get("value")
+
+
+
+def screenshot_web(url: str, png, size=(1600, 900), timeout: float = 90.0, settle: float = 1.0,
+                   chromium: str = CHROMIUM) -> dict:
+    """Load ``url`` (a :func:`web_viewer_url`) in headless Chromium and save a PNG of the viewer.
+
+    Waits until the viewer runs (``window._handle``, its WebHandle), has opened a recording (its
+    Viewer Control state names one) and the picture stopped changing (three screenshots ``settle``
+    s apart alike); raises TimeoutError after ``timeout`` s, RuntimeError if the viewer panicked.
+    Chromium runs with :data:`CHROMIUM_FLAGS` and a fresh profile, and is ended afterwards.
+    Returns ``{"png": path, "seconds": load time, "state": the viewer's state bytes}``."""
+    import base64
+    import json
+    import shutil
+    import signal
+    import tempfile
+    import urllib.request
+
+    from websockets.sync.client import connect
+
+    png = Path(png)
+    prof = Path(tempfile.mkdtemp(prefix="jaxwalk-chromium-"))
+    log = open(prof / "chromium.log", "wb")  # a file, not a pipe: nobody reads it while the page loads
+    proc = subprocess.Popen([chromium, *CHROMIUM_FLAGS, f"--window-size={size[0]},{size[1]}",
+                             f"--user-data-dir={prof}", "about:blank"], stdout=subprocess.DEVNULL,
+                            stderr=log, start_new_session=True)
+    t0 = time.monotonic()
+    try:
+        port_file = prof / "DevToolsActivePort"
+        while not (port_file.is_file() and port_file.read_text().strip()):
+            if proc.poll() is not None:
+                tail = (prof / "chromium.log").read_text(errors="replace")[-500:]
+                raise RuntimeError(f"{chromium} exited ({proc.returncode}): {tail}")
+            if time.monotonic() - t0 > 30:
+                raise TimeoutError(f"{chromium} opened no DevTools port in 30 s")
+            time.sleep(0.1)
+        port = port_file.read_text().split()[0]
+        pages = json.load(urllib.request.urlopen(f"http://{HOST}:{port}/json/list", timeout=10))
+        ws_url = [p for p in pages if p["type"] == "page"][0]["webSocketDebuggerUrl"]
+        with connect(ws_url, max_size=None, open_timeout=30) as ws:
+            state, shot = _load_and_shoot(_Cdp(ws), url, size, t0, timeout, settle)
+        png.parent.mkdir(parents=True, exist_ok=True)
+        png.write_bytes(base64.b64decode(shot))
+        return {"png": png, "seconds": time.monotonic() - t0, "state": state}
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)  # the browser and its helpers (their own session)
+            proc.wait(10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()
+        log.close()
+        shutil.rmtree(prof, ignore_errors=True)
+
+
+def _load_and_shoot(cdp, url, size, t0, timeout, settle):
+    """Open ``url`` in the page, wait for the viewer and a recording, return (state, PNG base64)."""
+    cdp("Emulation.setDeviceMetricsOverride", width=int(size[0]), height=int(size[1]), deviceScaleFactor=1,
+        mobile=False)
+    cdp("Page.navigate", url=url)
+    state, shots = b"", []
+    while True:
+        if time.monotonic() - t0 > timeout:
+            what = "the viewer did not start" if not state else "no recording opened" \
+                if b"Recording:" not in state else "the picture kept changing"
+            raise TimeoutError(f"{url}: {what} within {timeout:.0f} s")
+        if cdp.eval("typeof window._handle") == "object":
+            if cdp.eval("window._handle.has_panicked()"):
+                raise RuntimeError(f"the rerun viewer panicked: {cdp.eval('window._handle.panic_message()')}")
+            state = bytes(cdp.eval("Array.from(window._handle.viewer_state())") or b"") or b"-"
+            if b"Recording:" in state:
+                shots = (shots + [cdp("Page.captureScreenshot", format="png")["data"]])[-3:]
+                if len(shots) == 3 and len(set(shots)) == 1:
+                    return state, shots[-1]
+        time.sleep(settle if shots else 0.5)

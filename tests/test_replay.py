@@ -5,6 +5,8 @@ MuJoCo C forward pass of the initial pose, so expected values are computed indep
 replay code. One test runs a real 0.5 s closed-loop rollout (``stand``, 63 ticks).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -348,3 +350,122 @@ def test_blueprint_views(written):
     for i in range(3):
         assert {("events", f"/rollout_{i}/events"), ("F/T right Fz [N]", f"/rollout_{i}/ft/right/fz"),
                 ("ZMP y [m]", f"/rollout_{i}/zmp/y"), ("CoB corrections", f"/rollout_{i}/corrections/cob")} <= views
+
+
+# ------------------------------------------------------------------------------------ the web viewer
+def _colour_pixels(rgb):
+    """Pixels of the recording's own colours in an (H, W, 3) crop of a screenshot: the right leg
+    and foot (red), the left ones (blue), the ZMP preview (purple) and estimated (green) points."""
+    r, g, b = (rgb[..., k].astype(int) for k in range(3))
+    return {"red": int(np.sum((r >= 120) & (r > 1.6 * g) & (r > 1.6 * b))),
+            "blue": int(np.sum((b >= 120) & (b > 1.4 * r) & (b > 1.15 * g))),
+            "purple": int(np.sum((r >= 90) & (b >= 130) & (g < 0.65 * r) & (g < 0.5 * b))),
+            "green": int(np.sum((g >= 100) & (g > 1.5 * r) & (g > 1.5 * b)))}
+
+
+def _free_ports(n):
+    import socket
+
+    socks = [socket.socket() for _ in range(n)]
+    for s in socks:
+        s.bind(("127.0.0.1", 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
+
+
+def test_replay_web_user_errors_are_one_line(capsys, tmp_path):
+    """``jaxwalk replay --web`` refuses a missing file, a file that is not an .rrd and a port in
+    use with one line and exit status 2, before any server starts; a file without --web too."""
+    import socket
+
+    from jaxwalk import cli
+
+    def one_line():
+        cap = capsys.readouterr()
+        lines = cap.err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("jaxwalk replay: "), cap.err
+        assert "Traceback" not in cap.err + cap.out
+        return lines[0]
+
+    missing = tmp_path / "nope.rrd"
+    assert cli.main(["replay", str(missing), "--web", "--no-open"]) == 2
+    assert one_line() == f"jaxwalk replay: {missing}: no such recording"
+    assert cli.main(["replay", str(tmp_path), "--web", "--no-open"]) == 2  # a directory without a run
+    assert "nothing to render" in one_line()
+    txt = tmp_path / "notes.txt"
+    txt.write_text("x")
+    assert cli.main(["replay", str(txt), "--web", "--no-open"]) == 2
+    assert one_line().endswith("not a rerun recording (.rrd)")
+    rrd = tmp_path / "a.rrd"
+    rrd.write_bytes(b"")
+    assert cli.main(["replay", str(rrd)]) == 2
+    assert "give --web" in one_line()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        assert cli.main(["replay", str(rrd), "--web", "--no-open", "--port", str(port)]) == 2
+        assert one_line() == (f"jaxwalk replay: --port {port}: 127.0.0.1:{port} is in use (another viewer?); "
+                              "give another --port")
+
+
+def test_web_viewer_renders_robot_and_zmp(synthetic, tmp_path):
+    """``jaxwalk replay FILE.rrd --web`` serves a recording in rerun's web viewer, and headless
+    Chromium renders it: the recording's blueprint shows three 3D views side by side, one with only
+    the robot's entities (``world/robot/**``), one with only the ZMPs (``world/zmp/**``) and one
+    with an entity path the recording lacks. The screenshot must show the robot's right (red) and
+    left (blue) legs in the first view, the ZMP preview (purple) and estimated (green) points in
+    the second, and none of these colours in the third: a recording without robot or ZMP
+    entities leaves its view as empty as the third."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    import rerun.blueprint as rrb
+
+    if not Path(replay.CHROMIUM).exists():
+        pytest.skip(f"no {replay.CHROMIUM}: the web viewer test needs Debian's chromium package "
+                    "(.ci/run installs it: apt-get install -y chromium; here it could not be installed)")
+    pytest.importorskip("websockets.sync.client", reason="the web viewer test drives Chromium with websockets")
+    from matplotlib.image import imread
+
+    model, _, log = synthetic
+    root = "/rollout_0"
+    views = [("robot", "world/robot/**", [1.3, -1.3, 1.2], [0.0, 0.0, 0.55]),
+             ("zmp", "world/zmp/**", [0.25, -0.25, 0.45], [0.0, 0.0, 0.0]),
+             ("nothing", "world/no_such_entity/**", [1.3, -1.3, 1.2], [0.0, 0.0, 0.55])]
+    bp = rrb.Blueprint(
+        rrb.Horizontal(*[rrb.Spatial3DView(name=name, origin="/", contents=f"{root}/{sub}", line_grid=False,
+                                           eye_controls=rrb.EyeControls3D(position=eye, look_target=target))
+                         for name, sub, eye, target in views]),
+        rrb.TimePanel(state="hidden"), rrb.SelectionPanel(state="hidden"), rrb.BlueprintPanel(state="hidden"))
+    path = replay.write_rrd(tmp_path / "web.rrd", log, {"controller": "robotis", "noise": "none"}, indices=[0],
+                            model=model, blueprint=bp)
+    web, grpc = _free_ports(2)
+    out = tmp_path / "serve.log"
+    with open(out, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "jaxwalk.cli", "replay", str(path), "--web", "--no-open",
+                                 "--port", str(web), "--grpc-port", str(grpc)], stdout=f, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+    try:
+        assert replay.wait_for_port(web, 60.0, proc), out.read_text()
+        url = replay.web_viewer_url(web, grpc)
+        png = tmp_path / "viewer.png"
+        shot = replay.screenshot_web(url, png, size=(1500, 600), timeout=120.0)
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: jaxwalk stops the rerun server and exits 0
+        rc = proc.wait(30)
+    assert rc == 0, out.read_text()
+    assert f"in rerun's web viewer: {url}" in out.read_text()
+    assert b"app_id=jaxwalk" in shot["state"]  # the viewer opened the served recording
+    img = (imread(png)[..., :3] * 255).astype(np.uint8)
+    h, w = img.shape[:2]
+    counts = {name: _colour_pixels(img[70:h - 5, k * w // 3 + 8:(k + 1) * w // 3 - 8])
+              for k, (name, *_) in enumerate(views)}
+    msg = f"{counts} (screenshot {png})"
+    assert counts["robot"]["red"] > 200 and counts["robot"]["blue"] > 200, msg
+    assert counts["zmp"]["purple"] > 30 and counts["zmp"]["green"] > 30, msg
+    assert max(counts["nothing"].values()) == 0, msg
