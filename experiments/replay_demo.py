@@ -1,13 +1,21 @@
-"""Replay demo: simulate a batch, write the best / median / worst rollouts to a rerun .rrd, read
-the file back and render a matplotlib picture of the recorded data (docs/replay.png).
+"""Replay demo: simulate a batch, write the best / median / worst rollouts to a rerun .rrd, then
+picture it twice: a screenshot of rerun's web viewer showing the file (docs/replay.png) and a
+matplotlib summary of the data read back from it (docs/replay_summary.png).
 
-    PYTHONPATH=. python experiments/replay_demo.py --scenario default_gait --noise thesis --batch 3 \
-        --spacing 1.0 --t-snap 6.3 --rrd experiments/results/replay_demo.rrd --png docs/replay.png
-    rerun experiments/results/replay_demo.rrd          # the interactive view
+    PYTHONPATH=. python experiments/replay_demo.py --scenario short_walk --noise thesis --batch 3 \
+        --rrd experiments/results/replay_demo.rrd --web-png docs/replay.png --png ''
+    jaxwalk replay experiments/results/replay_demo.rrd --web    # the interactive view, in the browser
+    rerun experiments/results/replay_demo.rrd                   # the same, in rerun's native viewer
 
-The PNG is NOT a screenshot of the rerun viewer (no display here): it is drawn with matplotlib
-from the entities read back out of the .rrd (robot boxes/capsules at one instant, terrain,
-footsteps, paths, and the main time series), so it shows exactly what the recording holds.
+The web screenshot serves the file as ``jaxwalk replay FILE --web`` does (:func:`jaxwalk.replay.serve_web`)
+and loads it in headless Chromium (:func:`jaxwalk.replay.screenshot_web`, the Debian package;
+WebGL on SwiftShader, so it works without a GPU or a display); the viewer follows the data, so the
+3D view shows the last tick of the rollouts.
+
+The summary PNG (``--png``; docs/replay_summary.png was made with ``--scenario default_gait
+--spacing 1.0 --t-snap 6.3``) is NOT the viewer: it is drawn with matplotlib from the entities read
+back out of the .rrd (robot boxes/capsules at one instant, terrain, footsteps, paths, and the main
+time series), so it shows exactly what the recording holds.
 """
 
 from __future__ import annotations
@@ -106,7 +114,7 @@ def render(rrd, png, t_snap=None, title=""):
     import matplotlib.pyplot as plt
 
     data = replay.read_rrd(rrd)
-    roots = ["/" + r for r in {k.split("/")[1] for k in data if k.startswith("/rollout_")}]
+    roots = ["/" + r for r in {k.split("/")[1] for k in data if k.count("/") >= 2 and k.split("/")[2] == "world"}]
     roots.sort(key=lambda r: data[f"{r}/world"]["Transform3D:translation"][1][0][0][1])  # selection order (y shift)
     labels = {r: data[f"{r}/info"]["TextDocument:text"][1][0][0].splitlines()[0].lstrip("# ") for r in roots}
     t_all, _ = replay.scalar_series(data, f"{roots[0]}/ft/right/fz/meas")
@@ -169,6 +177,27 @@ def render(rrd, png, t_snap=None, title=""):
     plt.close(fig)
 
 
+def web_screenshot(rrd, png):
+    """A screenshot of rerun's web viewer showing ``rrd`` (served on free ports, headless Chromium)."""
+    import socket
+    import subprocess
+
+    ports = []
+    for _ in range(2):
+        with socket.socket() as s:
+            s.bind((replay.HOST, 0))
+            ports.append(s.getsockname()[1])
+    web, grpc = ports
+    proc = replay.serve_web(rrd, web, grpc, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        if not replay.wait_for_port(web, 60.0, proc):
+            raise RuntimeError(f"the rerun web viewer did not start for {rrd}")
+        return replay.screenshot_web(replay.web_viewer_url(web, grpc), png, size=(1600, 900), timeout=300.0)
+    finally:
+        proc.terminate()
+        proc.wait(30)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scenario", default="default_gait")
@@ -178,7 +207,8 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-ticks", type=int, default=None)
     ap.add_argument("--rrd", default="experiments/results/replay_demo.rrd")
-    ap.add_argument("--png", default="docs/replay.png")
+    ap.add_argument("--png", default="docs/replay_summary.png", help="matplotlib summary ('' for none)")
+    ap.add_argument("--web-png", default="docs/replay.png", help="web viewer screenshot ('' for none)")
     ap.add_argument("--t-snap", type=float, default=None, help="time of the 3D snapshot [s]")
     ap.add_argument("--spacing", type=float, default=replay.DEFAULT_SPACING, help="m between rollouts along y")
     args = ap.parse_args()
@@ -193,19 +223,26 @@ def main():
     path = replay.write_simulation(args.rrd, out, log, info, spacing=args.spacing)
     t_write = time.perf_counter() - t0
     t0 = time.perf_counter()
-    render(path, args.png, args.t_snap, f"{args.scenario}, {args.controller}, noise {args.noise}")
+    if args.png:
+        render(path, args.png, args.t_snap, f"{args.scenario}, {args.controller}, noise {args.noise}")
     t_png = time.perf_counter() - t0
+    t_web = None
+    if args.web_png:
+        t_web = web_screenshot(path, args.web_png)["seconds"]
     idx, labels = replay.select_rollouts(out)
     print(f"{'step':28} {'value':>12}")
     print(f"{'simulate (incl. compile) [s]':28} {t_sim:12.1f}")
     print(f"{'ticks x rollouts':28} {info['n_ticks']:>7} x {args.batch}")
     print(f"{'write .rrd [s]':28} {t_write:12.2f}")
     print(f"{'.rrd size [MB]':28} {Path(path).stat().st_size / 1e6:12.2f}")
-    print(f"{'render png [s]':28} {t_png:12.2f}")
+    if args.png:
+        print(f"{'render png [s]':28} {t_png:12.2f}")
+    if t_web is not None:
+        print(f"{'web viewer screenshot [s]':28} {t_web:12.2f}")
     for i, lab in zip(idx, labels):
         print(f"  {lab:24} success={bool(out.success[i])} failure={int(out.failure[i])} "
               f"cob_rms={float(out.cob_rms_error[i]):.4f} m distance={float(out.distance[i]):.3f} m")
-    print(f"wrote {path} and {args.png}")
+    print(f"wrote {', '.join(str(p) for p in (path, args.png, args.web_png) if p)}")
 
 
 if __name__ == "__main__":
