@@ -46,22 +46,24 @@ def _gains():
     z = default_params("zero")
     no_gyro = e7._replace(balance=e7.balance._replace(foot_roll_gyro_p_gain=0.0, foot_pitch_gyro_p_gain=0.0))
     no_xy = opc._replace(balance=opc.balance._replace(foot_x_force_p_gain=0.0, foot_y_force_p_gain=0.0))
-    # thesis 6.4.2 test 4: the CoM moved sideways until one foot carries the robot (the 2 s start-up
-    # blend is the slow shift; 0.09 m puts the CoB 3 mm inside the right foot's 0.093 m; the CoB
-    # limit is raised from the ROBOTIS 0.05 m, which would stop the shift)
-    shift = z._replace(balance=z.balance._replace(cob_y_offset_m=-0.09), saturation=z.saturation._replace(cob_xyz=0.1))
+    # thesis 6.4.2 test 4: the CoM moved to the right until the robot falls over (Fig. 6.12: ~50 s). The
+    # start-up blend, stretched to SHIFT_TIME, is the slow shift: the CoB goes from 0 to SHIFT_Y, past the
+    # right sole's outer edge (0.093 + 0.014 + 0.075 = 0.182 m), so the robot either trips a knee or falls.
+    # The CoB limit is raised from the ROBOTIS 0.05 m, which would stop the shift.
+    shift = z._replace(balance=z.balance._replace(cob_y_offset_m=SHIFT_Y), saturation=z.saturation._replace(cob_xyz=0.25))
     return dict(opc=opc, e7=e7, e7_no_gyro=no_gyro, opc_no_xy=no_xy, shift=shift)
 
+
+SHIFT_Y, SHIFT_TIME = -0.22, 40.0  # m, s: test 4's slow sideways CoM shift (the stretched start-up blend)
 
 # (label, plan, gains) of the ROBOTIS-controller batch
 _ROBOTIS_RUNS = (("stand_opc", "stand", "opc"), ("stand_e7", "stand", "e7"), ("stand_e7_no_gyro", "stand", "e7_no_gyro"),
                  ("walk_opc", "default_gait", "opc"), ("walk_e7", "default_gait", "e7"),
-                 ("walk_opc_no_xy", "default_gait", "opc_no_xy"), ("big_opc", "big_steps_1s", "opc"),
-                 ("shift", "stand", "shift"))
+                 ("walk_opc_no_xy", "default_gait", "opc_no_xy"), ("big_opc", "big_steps_1s", "opc"))
 _ZMP_SHIFTS = ((0.0, 0.0), (0.02, 0.0), (-0.02, 0.0), (0.0, 0.03), (0.0, -0.03))  # m, CoB offsets (tests 1-2)
 
 
-def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0):
+def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0, startup=None):
     """One batched closed loop (no faults) with the log on; returns (Outcome, Log) as NumPy."""
     import jax
     import jax.numpy as jnp
@@ -83,7 +85,8 @@ def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0):
                         tilt0=jnp.zeros((n, 2), jnp.float32))
     pb = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]),
                       *[as_arrays(p, np.float32) for _, _, p in labels_plans_params])
-    cfg = sim.SimConfig(controller=controller, gait=gait_cfg, n_ticks=n_ticks, log=True, servo=servo)
+    cfg = sim.SimConfig(controller=controller, gait=gait_cfg, n_ticks=n_ticks, log=True, servo=servo,
+                        **({} if startup is None else {"startup": startup}))
     keys = jax.random.split(jax.random.PRNGKey(0), n)
     out, log = jax.device_get(sim.batched_rollout(cfg, mx)(pb, scen, keys))
     return jax.tree.map(np.asarray, out), jax.tree.map(np.asarray, log)
@@ -118,6 +121,10 @@ def simulate_all(name: str, progress=None) -> dict:
     out, log = _batch(rob, "robotis", sim.controller_gait("robotis"), servo, model, mx)
     for i, (lab, _, _) in enumerate(rob):
         res[lab] = (_row(out, i), _row(log, i))
+    say(f"reality [{name}]: the slow sideways CoM shift of test 4 ({SHIFT_TIME:.0f} s)")
+    out, log = _batch([("shift", gait.stand(2.0), gains["shift"])], "robotis", sim.controller_gait("robotis"), servo,
+                      model, mx, startup=SHIFT_TIME)
+    res["shift"] = (_row(out, 0), _row(log, 0))
     say(f"reality [{name}]: ROBOTIS controller without the swap motion")
     import dataclasses
 
@@ -181,10 +188,14 @@ def _big_steps_fail(res):
 def _overload_before_fall(res):
     from jaxwalk.metrics import FAIL_OVERLOAD, FAILURE_NAMES
 
-    o, lg = res["shift"]
-    knee = np.abs(lg.torque[:, [3, 9]]).max()
-    return (f"CoB 3 mm inside the right foot: {FAILURE_NAMES[int(o.failure)]}"
-            f"{'' if o.success else f' at {float(o.fall_time):.1f} s'}; max knee torque {knee:.0f} N m"), \
+    from jaxwalk.balance.startup import blend_factor
+
+    o, _ = res["shift"]
+    t_f = float(o.fall_time)  # plan time: < 0 inside the stretched start-up (the shift)
+    at = "" if o.success else f" at CoB y {1e3 * SHIFT_Y * float(blend_factor(t_f, SHIFT_TIME, 0.008)):+.0f} mm"
+    return (f"CoB shifted to {1e3 * SHIFT_Y:+.0f} mm over {SHIFT_TIME:.0f} s: {FAILURE_NAMES[int(o.failure)]}{at}; "
+            f"peak servo torque {float(o.peak_torque):.0f} N m, {float(o.time_over_continuous):.1f} s over the continuous "
+            "rating"), \
         int(o.failure) == FAIL_OVERLOAD
 
 
