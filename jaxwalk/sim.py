@@ -39,6 +39,7 @@ from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 DT = 0.008
 SERVOS = ("spring", "dynamixel", "dynamixel_soft")  # jaxwalk.servo.VARIANTS
+MAX_STARTUP = 60.0  # s: the SetBalanceParam blend (reality check (e) stretches it to 40 s for a slow CoM shift)
 SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WIDTH / 2, T.SOLE_LATERAL_OFFSET
 
 
@@ -74,8 +75,8 @@ class SimConfig:
             raise ValueError(f"n_ticks={self.n_ticks}, n_substeps={self.n_substeps}: both must be >= 1")
         if self.servo not in SERVOS:
             raise ValueError(f"servo={self.servo!r}: expected one of {SERVOS}")
-        if not (0.0 <= self.startup <= 10.0) or abs(self.startup / DT - round(self.startup / DT)) > 1e-9:
-            raise ValueError(f"startup={self.startup} s: must be a multiple of {DT} s in [0, 10]")
+        if not (0.0 <= self.startup <= MAX_STARTUP) or abs(self.startup / DT - round(self.startup / DT)) > 1e-9:
+            raise ValueError(f"startup={self.startup} s: must be a multiple of {DT} s in [0, {MAX_STARTUP:g}]")
 
 
 class Scenario(NamedTuple):
