@@ -23,7 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxwalk.xp import components, cos_sin_components, fast_namespace
+from jaxwalk.rotation import (  # noqa: F401 (rotations re-exported: callers import them from kinematics)
+    matmul_c, matmul_tn_c, matrix_components, matrix_of, matrix_to_rpy, matrix_to_rpy_c, matvec_t_c, rot_x, rot_y,
+    rot_z, rpy_to_matrix, rpy_to_matrix_c,
+)
+from jaxwalk.xp import components, fast_namespace
 
 # ---------------------------------------------------------------- constants (ROBOTIS_STACK §3.1)
 THIGH_LENGTH = 0.300  # m, hip-pitch axis -> knee axis
@@ -66,99 +70,7 @@ def hip_offset(side: str) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- rotations (ZYX, ROBOTIS getRotation4d)
-def rot_x(a):
-    xp = fast_namespace(a)
-    c, s, o, z = xp.cos(a), xp.sin(a), xp.ones_like(a), xp.zeros_like(a)
-    return xp.stack([o, z, z, z, c, -s, z, s, c], axis=-1).reshape(xp.shape(a) + (3, 3))
-
-
-def rot_y(a):
-    xp = fast_namespace(a)
-    c, s, o, z = xp.cos(a), xp.sin(a), xp.ones_like(a), xp.zeros_like(a)
-    return xp.stack([c, z, s, z, o, z, -s, z, c], axis=-1).reshape(xp.shape(a) + (3, 3))
-
-
-def rot_z(a):
-    xp = fast_namespace(a)
-    c, s, o, z = xp.cos(a), xp.sin(a), xp.ones_like(a), xp.zeros_like(a)
-    return xp.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(xp.shape(a) + (3, 3))
-
-
-def rpy_to_matrix(rpy):
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)`` for ``rpy = (roll, pitch, yaw)`` [rad], shape (..., 3)."""
-    xp = fast_namespace(rpy)
-    rpy = xp.asarray(rpy)
-    m = xp.stack(rpy_to_matrix_c(rpy), axis=-1)
-    return m.reshape((3, 3) if rpy.ndim == 1 else rpy.shape[:-1] + (3, 3))
-
-
-def matrix_to_rpy(m):
-    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2])."""
-    xp = fast_namespace(m)
-    return xp.stack(matrix_to_rpy_c(matrix_components(m)), axis=-1)
-
-
-# ---------------------------------------------------------------- rotations on components
-# A rotation as its 9 entries, row-major ``(m00, m01, m02, m10, ..., m22)``: Python floats in the NumPy
-# runtime (a 3x3 NumPy op costs ~1-3 us, the written-out product on floats ~1 us), (...)-arrays under
-# JAX (the same element-wise operations; XLA may round the sums of products differently from its own
-# matmul in the last ulp). The matrix functions above are these, stacked.
-def rpy_to_matrix_c(rpy):
-    """:func:`rpy_to_matrix` on components: ``rpy`` (..., 3) or 3 components -> 9 entries (row-major)."""
-    # the product Rz Ry Rx written out
-    (cr, cp, cy), (sr, sp, sy) = cos_sin_components(rpy, 3)
-    return (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
-            sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
-            -sp, cp * sr, cp * cr)
-
-
-def matrix_components(m):
-    """The 9 entries (row-major) of a (..., 3, 3) matrix; a tuple is taken as the entries already."""
-    if type(m) is tuple:
-        return m
-    if type(m) is np.ndarray and m.shape == (3, 3) and m.dtype == np.float64:
-        return tuple(m.ravel().tolist())  # Python floats (jaxwalk.xp.components)
-    return components(m.reshape(m.shape[:-2] + (9,)), 9)
-
-
-def matrix_of(m9):
-    """The (..., 3, 3) matrix of 9 entries (inverse of :func:`matrix_components`)."""
-    xp = fast_namespace(m9)
-    m = xp.stack(m9, axis=-1)
-    return m.reshape(m.shape[:-1] + (3, 3))
-
-
-def matrix_to_rpy_c(m):
-    """:func:`matrix_to_rpy` on the 9 entries: ``(roll, pitch, yaw)`` (pitch in [-pi/2, pi/2])."""
-    m00, _, _, m10, _, _, m20, m21, m22 = m
-    xp = fast_namespace(m00, m10, m20, m21, m22)
-    roll = xp.arctan2(m21, m22)
-    pitch = xp.arctan2(-m20, xp.sqrt(m21 * m21 + m22 * m22))  # not **: a Python float ** raises on overflow
-    yaw = xp.arctan2(m10, m00)
-    return roll, pitch, yaw
-
-
-def matmul_c(a, b):
-    """``A B`` on the 9 entries of each (row-major in, row-major out)."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
-    b00, b01, b02, b10, b11, b12, b20, b21, b22 = b
-    return (a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21, a00 * b02 + a01 * b12 + a02 * b22,
-            a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21, a10 * b02 + a11 * b12 + a12 * b22,
-            a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21, a20 * b02 + a21 * b12 + a22 * b22)
-
-
-def matmul_tn_c(a, b):
-    """``A^T B`` on the 9 entries of each: :func:`matmul_c` of the transposed entries (the same
-    products and sums, term for term)."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
-    return matmul_c((a00, a10, a20, a01, a11, a21, a02, a12, a22), b)
-
-
-def matvec_t_c(a, v):
-    """``A^T v`` on the 9 entries of ``A`` and 3 components of ``v``."""
-    a00, a01, a02, a10, a11, a12, a20, a21, a22 = a
-    v0, v1, v2 = v
-    return (a00 * v0 + a10 * v1 + a20 * v2, a01 * v0 + a11 * v1 + a21 * v2, a02 * v0 + a12 * v1 + a22 * v2)
+# The rotation maths lives in jaxwalk.rotation; kinematics uses it and keeps its names importable from here.
 
 
 def _vec(m, v):
@@ -173,15 +85,6 @@ def _vecT(m, v):
     if m.ndim == 2 and v.ndim == 1:
         return v @ m
     return (v[..., None, :] @ m)[..., 0, :]
-
-
-def _rx_ry(ax, ay):
-    """``Rx(ax) Ry(ay)`` written out from the angles (one matrix, no product)."""
-    xp = fast_namespace(ax, ay)
-    c, s, cy, sy = xp.cos(ax), xp.sin(ax), xp.cos(ay), xp.sin(ay)
-    z = 0.0 * c
-    m = xp.stack([cy, z, sy, s * sy, c, -s * cy, -c * sy, s, c * cy], axis=-1)
-    return m.reshape(m.shape[:-1] + (3, 3))
 
 
 # ---------------------------------------------------------------- one leg

@@ -46,6 +46,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxwalk.rotation import quat_from_rotvec, quat_mul, quat_normalize
 from jaxwalk.types import Measurements
 
 Array = Any
@@ -241,24 +242,6 @@ def check_sensor_params(p: SensorParams) -> None:
         raise ValueError(f"SensorParams.ft_limit = {arr('ft_limit')} must be > 0")
 
 
-# ------------------------------------------------------------------------------- quaternions
-
-def _quat_mul(a, b):
-    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return jnp.stack([aw * bw - ax * bx - ay * by - az * bz,
-                      aw * bx + ax * bw + ay * bz - az * by,
-                      aw * by - ax * bz + ay * bw + az * bx,
-                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def rotvec_to_quat(v):
-    """Unit quaternion (wxyz) of a rotation vector, smooth at 0."""
-    a = jnp.linalg.norm(v, axis=-1, keepdims=True)
-    # sin(a/2)/a = 0.5 sinc(a / 2pi) with numpy's normalised sinc
-    return jnp.concatenate([jnp.cos(a / 2), 0.5 * jnp.sinc(a / (2 * jnp.pi)) * v], axis=-1)
-
-
 # ------------------------------------------------------------------------------ the model
 
 def _empty_measurements(lead=()):
@@ -345,9 +328,9 @@ def sensor_step(state: SensorState, true: Measurements, params: SensorParams, ke
 
     # 2. IMU: drift, noise, bias, sample and hold
     drift = state.drift + p.imu_drift_rate * p.dt + p.imu_drift_rw * jnp.sqrt(p.dt) * jax.random.normal(k_d, (3,))
-    q_noise = rotvec_to_quat(p.imu_quat_noise * jax.random.normal(k_q, (3,)))
-    quat = _quat_mul(_quat_mul(rotvec_to_quat(drift), true.imu_quat), q_noise)
-    quat = quat / jnp.linalg.norm(quat)
+    q_noise = quat_from_rotvec(p.imu_quat_noise * jax.random.normal(k_q, (3,)))
+    quat = quat_mul(quat_mul(quat_from_rotvec(drift), true.imu_quat), q_noise)
+    quat = quat_normalize(quat)
     gyro = true.imu_gyro + p.imu_gyro_bias + p.imu_gyro_noise * jax.random.normal(k_g, (3,))
     acc = true.imu_acc + p.imu_acc_bias + p.imu_acc_noise * jax.random.normal(k_a, (3,))
     phase = state.imu_phase

@@ -35,6 +35,7 @@ from jaxwalk import terrain as T
 from jaxwalk import scenarios as SC
 from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_OVERLOAD, FAIL_SAFETY_STOP,
                              TIP_MARGIN, Outcome)
+from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 DT = 0.008
@@ -130,15 +131,6 @@ def default_params(controller: str):
 
 
 # ------------------------------------------------------------------------------------ one rollout
-def _tilt(quat):
-    import jax.numpy as jnp
-
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    roll = jnp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = jnp.arcsin(jnp.clip(2 * (w * y - z * x), -1.0, 1.0))
-    return roll, pitch
-
-
 def _contact_cop(m, d, sole_geoms, sole_pos, sole_mat, side_sign):
     """True CoP of one foot from MJX's contact forces: the normal-force-weighted mean of its sole
     contacts (world), the total normal force, and the signed distance of the CoP to the sole
@@ -157,22 +149,6 @@ def _contact_cop(m, d, sole_geoms, sole_pos, sole_mat, side_sign):
     margin = jnp.minimum(SOLE_HALF_LENGTH - jnp.abs(p[0]),
                          SOLE_HALF_WIDTH - jnp.abs(p[1] - side_sign * SOLE_OUTBOARD))
     return cop, total, margin
-
-
-def _quat_mul(a, b):
-    import jax.numpy as jnp
-
-    w1, x1, y1, z1 = a[0], a[1], a[2], a[3]
-    w2, x2, y2, z2 = b[0], b[1], b[2], b[3]
-    return jnp.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def _quat_rot(q, v):
-    import jax.numpy as jnp
-
-    u, w = q[1:], q[0]
-    return v + 2.0 * jnp.cross(u, jnp.cross(u, v) + w * v)
 
 
 Q_LEGS, V_LEGS = slice(7, 19), slice(6, 18)  # qpos / qvel of the 12 leg joints (actuator order = ROBOTIS order)
@@ -236,11 +212,11 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
         r, p_ = scenario.tilt0[0], scenario.tilt0[1]
         qr = jnp.stack([jnp.cos(r / 2), jnp.sin(r / 2), 0.0 * r, 0.0 * r])
         qp = jnp.stack([jnp.cos(p_ / 2), 0.0 * p_, jnp.sin(p_ / 2), 0.0 * p_])
-        q = _quat_mul(qr, qp)
+        q = quat_mul(qr, qp)
         h = qpos0[2] - scenario.z0
         pivot = jnp.stack([0.0 * h, 0.0 * h, scenario.z0])
-        pos = pivot + _quat_rot(q, qpos0[:3] - pivot)
-        qpos0 = qpos0.at[:3].set(pos).at[3:7].set(_quat_mul(q, qpos0[3:7]))
+        pos = pivot + quat_rotate(q, qpos0[:3] - pivot)
+        qpos0 = qpos0.at[:3].set(pos).at[3:7].set(quat_mul(q, qpos0[3:7]))
     q_key = jnp.asarray(mx.key_ctrl[0])
     d = d.replace(qpos=qpos0, ctrl=0.0 * q_key if dyn else q_key)
     d = mjx.forward(m, d)
@@ -298,7 +274,7 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
 
         finite = (jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
                   & jnp.all(jnp.abs(d_new.qacc) < cfg.max_qacc))
-        roll, pitch = _tilt(d_new.qpos[3:7])
+        roll, pitch = quat_to_roll_pitch(d_new.qpos[3:7])
         tilt = jnp.maximum(jnp.abs(roll), jnp.abs(pitch))
         sole_z = jnp.minimum(d_new.site_xpos[ids["r_sole"], 2], d_new.site_xpos[ids["l_sole"], 2])
         fell = (tilt > cfg.fall_tilt) | (d_new.qpos[2] - sole_z < cfg.fall_height)

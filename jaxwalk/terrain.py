@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from jaxwalk.rotation import quat_to_mat  # noqa: F401 (also imported from here: jaxwalk.replay)
 from jaxwalk.xp import namespace
 
 Array = Any
@@ -244,18 +245,6 @@ def perturb(terrain: Terrain, dz, dx=0.0) -> Terrain:
 
 
 # ------------------------------------------------------------------------------- queries
-
-def quat_to_mat(q):
-    """Rotation matrices (..., 3, 3) of wxyz quaternions (..., 4)."""
-    xp = namespace(q)
-    q = q / xp.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return xp.stack([
-        xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
 
 def surface_at(terrain: Terrain, x, y):
     """(height, index) of the top surface over (x, y): the highest box top face containing the

@@ -17,7 +17,8 @@ from jaxwalk.balance import thesis as _thesis
 from jaxwalk.balance.core import BalanceState, Diagnostics, init_balance_state, poses_of
 from jaxwalk.balance.joint_feedback import hip_roll_swap, joint_feedback
 from jaxwalk.balance.safety import safety_update
-from jaxwalk.kinematics import initial_pose_angles, legs_ik_rel_c, rpy_to_matrix
+from jaxwalk.kinematics import initial_pose_angles, legs_ik_rel_c
+from jaxwalk.rotation import rpy_to_matrix
 from jaxwalk.xp import as_int32, fast_namespace, logical_not, stack_as
 
 KINDS = ("robotis", "thesis", "open_loop")
@@ -105,7 +106,7 @@ def hip_yaw_ok(ref):
 
 def _hip_yaw_ok_rel(r_rel_r, r_rel_l):
     """:func:`hip_yaw_ok` from the feet rotations relative to the CoB ``R_cob^T R_f``: their ZYX yaw
-    ``atan2(m10, m00)`` (:func:`jaxwalk.kinematics.matrix_to_rpy`)."""
+    ``atan2(m10, m00)`` (:func:`jaxwalk.rotation.matrix_to_rpy`)."""
     xp = fast_namespace(r_rel_r, r_rel_l)
     yr = xp.arctan2(r_rel_r[..., 1, 0], r_rel_r[..., 0, 0])
     yl = xp.arctan2(r_rel_l[..., 1, 0], r_rel_l[..., 0, 0])

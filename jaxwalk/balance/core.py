@@ -8,7 +8,7 @@ from jaxwalk.balance.filters import lpf, lpf_alpha
 from jaxwalk.balance.phases import LandingState, landing_init
 from jaxwalk.balance.preprocess import ft_scale_factor, ft_scaled_c, ft_to_robot_c, imu_roll_pitch_c
 from jaxwalk.balance.safety import SafetyState, safety_init
-from jaxwalk.kinematics import matmul_c, matrix_components, matrix_to_rpy_c, rpy_to_matrix_c
+from jaxwalk.rotation import matmul_c, matrix_components, matrix_to_rpy_c, rpy_to_matrix_c
 from jaxwalk.xp import components, fast_namespace, stack_rows
 
 
@@ -122,7 +122,7 @@ def sense_c(meas, ref, params, r_ft_on, r_feet=None):
 
 def foot_rotations(ref):
     """``(R_rf, R_lf)`` = ``rpy_to_matrix`` of ``ref.rf_rpy``, ``ref.lf_rpy`` as 9 entries each (row-major,
-    :func:`jaxwalk.kinematics.rpy_to_matrix_c`), built once per tick for :func:`sense` and
+    :func:`jaxwalk.rotation.rpy_to_matrix_c`), built once per tick for :func:`sense` and
     :func:`apply_adjustment` (which take them or (3, 3) matrices)."""
     return rpy_to_matrix_c(ref.rf_rpy), rpy_to_matrix_c(ref.lf_rpy)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxwalk.kinematics import matrix_components, rpy_to_matrix
+from jaxwalk.rotation import mat_to_quat, matrix_components, quat_to_mat_row2_c, row2_to_roll_pitch_c, rpy_to_matrix
 from jaxwalk.xp import component, components, fast_namespace
 
 RX_PI = np.diag([1.0, -1.0, -1.0])  # foot frame -> F/T frame (*_foot_ft_link, rpy (pi, 0, 0))
@@ -57,7 +57,7 @@ def ft_to_robot(scaled, foot_rpy, r_ft_on, r_ft, r_foot=None):
 
 def ft_to_robot_c(scaled, r_foot, r_ft_on, r_ft):
     """:func:`ft_to_robot` on components: the 6 scaled sensor-frame components in, ``(F, tau)`` 6 out.
-    ``r_foot``: a (3, 3) matrix or its 9 entries (:func:`jaxwalk.kinematics.matrix_components`)."""
+    ``r_foot``: a (3, 3) matrix or its 9 entries (:func:`jaxwalk.rotation.matrix_components`)."""
     s0, s1, s2, s3, s4, s5 = scaled
     m00, m01, m02, m10, m11, m12, m20, m21, m22 = matrix_components(r_foot)
     # R_foot RX_PI v = R_foot (diag(RX_PI) v): the exact sign flips on the components, then R times them
@@ -67,17 +67,6 @@ def ft_to_robot_c(scaled, r_foot, r_ft_on, r_ft):
     ex, ey, ez = m02, m12, m22  # R_foot e_z
     k = r_ft_on * r_ft  # lever = r_ft R_foot e_z; + r_ft_on * (lever x F) on the torque
     return (fx, fy, fz, tx + k * (ey * fz - ez * fy), ty + k * (ez * fx - ex * fz), tz + k * (ex * fy - ey * fx))
-
-
-def quat_to_matrix(q):
-    """Rotation matrix of a unit quaternion ``(w, x, y, z)``."""
-    xp = fast_namespace(q)
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    return xp.stack([
-        xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)]),
-        xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
-        xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]),
-    ])
 
 
 def imu_roll_pitch(quat):
@@ -92,13 +81,9 @@ def imu_roll_pitch(quat):
 
 def imu_roll_pitch_c(quat):
     """:func:`imu_roll_pitch` on the 4 components ``(w, x, y, z)`` of the quaternion."""
-    w, x, y, z = quat
-    xp = fast_namespace(w, x, y, z)
-    # third row of quat_to_matrix(q) @ RZ_PI = diag(-1, -1, 1): [-R20, -R21, R22]
-    m20, m21, m22 = -(2 * (x * z - w * y)), -(2 * (y * z + w * x)), 1 - 2 * (x * x + y * y)
-    roll = xp.arctan2(m21, m22)
-    pitch = xp.arctan2(-m20, xp.sqrt(m21 * m21 + m22 * m22))  # not **: a Python float ** raises on overflow
-    return roll, pitch
+    r20, r21, r22 = quat_to_mat_row2_c(quat)
+    # third row of quat_to_mat(q) @ RZ_PI = diag(-1, -1, 1): [-R20, -R21, R22]
+    return row2_to_roll_pitch_c(-r20, -r21, r22)
 
 
 def gyro_roll_pitch(gyro):
@@ -112,10 +97,5 @@ def body_roll_pitch_quat(roll, pitch, yaw=0.0):
     xp = fast_namespace(roll, pitch, yaw)
     m = rpy_to_matrix(xp.stack([xp.asarray(roll) + 0.0, xp.asarray(pitch) + 0.0, xp.asarray(yaw) + 0.0]))
     m = m @ xp.asarray(RZ_PI, dtype=m.dtype)
-    # a near-upright pelvis seen from imu_link is a rotation by ~pi about z: z-dominant branch
-    z = xp.sqrt(xp.maximum(1.0 - m[0, 0] - m[1, 1] + m[2, 2], 1e-12)) / 2.0
-    x = (m[0, 2] + m[2, 0]) / (4.0 * z)
-    y = (m[1, 2] + m[2, 1]) / (4.0 * z)
-    w = (m[1, 0] - m[0, 1]) / (4.0 * z)
-    return xp.stack([w, x, y, z])
-
+    # a near-upright pelvis seen from imu_link is a rotation by ~pi about z: Shepperd's z branch
+    return mat_to_quat(m)

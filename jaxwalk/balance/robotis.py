@@ -24,8 +24,8 @@ from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment, f
 from jaxwalk.balance.filters import pd, via_point_profile
 from jaxwalk.balance.phases import fz_traj_update, robotis_desired_forces, robotis_phase
 from jaxwalk.balance.safety import safety_update
-from jaxwalk.kinematics import rpy_to_matrix
 from jaxwalk.params import DEG
+from jaxwalk.rotation import rpy_to_matrix
 from jaxwalk.types import STANDING
 from jaxwalk.xp import components, entry, fast_namespace, stack_rows
 

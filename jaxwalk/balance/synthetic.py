@@ -12,7 +12,8 @@ import numpy as np
 
 from jaxwalk.balance.filters import min_jerk
 from jaxwalk.balance.preprocess import RX_PI, body_roll_pitch_quat
-from jaxwalk.kinematics import INITIAL_COB_HEIGHT, legs_ik, rpy_to_matrix
+from jaxwalk.kinematics import INITIAL_COB_HEIGHT, legs_ik
+from jaxwalk.rotation import rpy_to_matrix
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING, GaitReference, Measurements
 
 HALF_WIDTH = 0.093

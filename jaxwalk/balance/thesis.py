@@ -30,7 +30,7 @@ from jaxwalk.balance.phases import (DSP_L_TO_MID, DSP_R_TO_MID, EARLY_LANDING, L
 from jaxwalk.balance.robotis import imu_corrections
 from jaxwalk.balance.safety import safety_update
 from jaxwalk.balance.zmp_estimation import estimate_zmp_c
-from jaxwalk.kinematics import matrix_components, rpy_to_matrix_c
+from jaxwalk.rotation import matrix_components, rpy_to_matrix_c
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
 from jaxwalk.xp import component, components, entry, fast_namespace, logical_not, stack_as, stack_rows
 
