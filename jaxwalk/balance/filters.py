@@ -17,10 +17,14 @@ _FLOAT_SCALARS = (float, np.floating)
 
 
 def lpf_alpha(cutoff_hz, dt):
-    """Smoothing factor of the first-order low-pass filter, eq. (4.3).
+    r"""Smoothing factor of the first-order low-pass filter, eq. (4.3):
 
-    ``alpha = 2 pi f_c T_s / (1 + 2 pi f_c T_s)``; ``f_c <= 0`` gives ``alpha = 1`` (no filtering,
-    ROBOTIS ``BalanceLowPassFilter``).
+    .. math::
+
+        \alpha = \frac{2\pi f_c T_s}{1 + 2\pi f_c T_s}
+
+    ``cutoff_hz`` :math:`f_c` [Hz], ``dt`` :math:`T_s` [s]; :math:`\alpha` dimensionless in (0, 1].
+    :math:`f_c \le 0` gives :math:`\alpha = 1` (no filtering, ROBOTIS ``BalanceLowPassFilter``).
     """
     xp = fast_namespace(cutoff_hz, dt)
     fc = cutoff_hz if isinstance(cutoff_hz, _FLOAT_SCALARS) else xp.asarray(cutoff_hz)  # no 0-d array in NumPy
@@ -29,12 +33,24 @@ def lpf_alpha(cutoff_hz, dt):
 
 
 def lpf(y_prev, x, alpha):
-    """One step of the discrete filter, eq. (4.2): ``y = alpha x + (1 - alpha) y_prev``."""
+    r"""One step of the discrete filter, eq. (4.2): the backward-difference form of
+    :math:`x(t) = y(t) + \dot y(t) / \omega_c` (eq. 4.1, :math:`\omega_c = 2\pi f_c`),
+
+    .. math::
+
+        y_i = \alpha\, x_i + (1 - \alpha)\, y_{i-1}
+
+    (``y`` in the unit of ``x``; :math:`\alpha` from :func:`lpf_alpha`)."""
     return alpha * x + (1.0 - alpha) * y_prev
 
 
 def pd(err, err_prev, p, d):
-    """ROBOTIS ``BalancePDController``: ``P e + D (e - e_prev)``, D per sample (no 1/dt)."""
+    r"""ROBOTIS ``BalancePDController``, the D per sample (no :math:`1/T_s`):
+
+    .. math::
+
+        u_k = k_p\, e_k + k_d\, (e_k - e_{k-1})
+    """
     return p * err + d * (err - err_prev)
 
 

@@ -69,10 +69,18 @@ def fz_traj_update(traj, phase, ref, dt, m_g):
 
 
 def robotis_desired_forces(phase, traj, ref, mass, gravity):
-    """Desired foot forces (2, 3) [right, left] x [Fx, Fy, Fz] in S_robot (§5.5, eq. 4.10).
+    r"""Desired foot forces (2, 3) [right, left] x [Fx, Fy, Fz] in S_robot [N], z up (§5.5, eq. 4.10).
 
-    ``F_x,y = -m a_LIPM`` split 50/50 in DSP, all on the support foot in SSP; ``F_z``: -m g/2 each
-    in phase 0, -m g / 0 in SSP, the cycloid blend for the left foot (right = -m g - left) in DSP.
+    .. math::
+
+        F^{des}_{x,i} = -w_i\, m\, \ddot x^{des}_{com}, \quad F^{des}_{y,i} = -w_i\, m\, \ddot y^{des}_{com},
+        \qquad w_i = \tfrac12 \text{ in DSP}, \quad 1 \text{ (support foot)} / 0 \text{ (swing foot) in SSP}
+
+    ``mass`` :math:`m` [kg], :math:`\ddot x^{des}_{com}` = ``ref.com_acc`` [m/s^2] (the LIPM's). Eq. (4.10)
+    writes the DSP split :math:`-\tfrac12 m \ddot x`; in SSP the whole force is on the support foot, as
+    ROBOTIS. :math:`F^{des}_z`: :math:`-m g / 2` each in phase 0, :math:`-m g` / 0 in SSP, and in DSP the
+    cycloid blend (:func:`jaxwalk.balance.filters.wsigmoid_cycloid`) for the left foot with
+    :math:`F^{des}_{z,rf} = -m g - F^{des}_{z,lf}`.
     """
     xp = fast_namespace(phase, traj, ref, mass)
     m_g = mass * gravity

@@ -18,7 +18,15 @@ RZ_PI = np.diag([-1.0, -1.0, 1.0])  # pelvis -> imu_link (rpy (0, 0, pi))
 
 
 def ft_scale_factor(cal, mass, gravity):
-    """``alpha_scale = m g / (Fz_gnd,l + Fz_gnd,r - Fz_air,l - Fz_air,r)`` (eq. 6.5).
+    r"""F/T calibration scale, eq. (6.5):
+
+    .. math::
+
+        \alpha_{scale} = \frac{m_{total}\, g}{\tilde F^{ground}_{z,l} + \tilde F^{ground}_{z,r}
+            - \tilde F^{air}_{z,l} - \tilde F^{air}_{z,r}}
+
+    ``mass`` :math:`m_{total}` [kg], ``gravity`` :math:`g` [m/s^2], the raw calibration readings
+    (``cal.gnd_*``: both feet on the ground, ``cal.air_*``: in the air) [N]; dimensionless.
 
     Positive for THORMANG3's sensors, which read a loaded foot as Fz > 0 in the z-down sensor
     frame (ground default +210 N); a sensor mounted upside down would give a negative factor and
@@ -31,7 +39,15 @@ def ft_scale_factor(cal, mass, gravity):
 
 
 def ft_scaled(raw, air, scale, force_clip, torque_clip):
-    """``W_scaled = alpha (W_raw - W_air)`` (eq. 6.3), then the walking module's |F|, |T| clip."""
+    r"""Scaled wrench, eq. (6.3), then the walking module's clip per component:
+
+    .. math::
+
+        W^{scaled}_i = \operatorname{clip}\!\left(\alpha_{scale}\, (W^{raw}_i - \tilde W^{air}_i),\
+            \pm[F_{clip}, F_{clip}, F_{clip}, \tau_{clip}, \tau_{clip}, \tau_{clip}]\right)
+
+    ``raw``, ``air`` (6,) [N, N m] in the sensor frame, ``scale`` :math:`\alpha_{scale}`
+    (:func:`ft_scale_factor`), ``force_clip`` [N], ``torque_clip`` [N m]."""
     xp = fast_namespace(raw, air, scale)
     return xp.stack(ft_scaled_c(components(raw, 6), components(air, 6), scale, force_clip, torque_clip), axis=-1)
 
@@ -44,11 +60,21 @@ def ft_scaled_c(raw, air, scale, force_clip, torque_clip):
 
 
 def ft_to_robot(scaled, foot_rpy, r_ft_on, r_ft, r_foot=None):
-    """Sensor-frame scaled wrench -> S_i* (origin at the sole, S_robot axes), eq. (4.20).
+    r"""Sensor-frame scaled wrench -> S_i* (origin at the sole, S_robot axes), eq. (4.20)-(4.21):
 
-    ``F = R_robot->foot Rx(pi) F_s``; ``tau = R tau_s + r_ft_on * (R_foot [0, 0, r_ft]) x F``
-    (the sensor centre lies ``r_ft`` above the sole; ROBOTIS and the thesis omit it, ``r_ft_on = 0``).
-    ``r_foot``: ``rpy_to_matrix(foot_rpy)`` if the caller has it already. Returns (6,) ``[F, tau]``.
+    .. math::
+
+        \mathbf F_i = R_i\, R_x(\pi)\, \mathbf F^{scaled}_i, \qquad
+        \boldsymbol\tau_i = R_i\, R_x(\pi)\, \boldsymbol\tau^{scaled}_i
+            + s\, (R_i\, \mathbf r_{ft}) \times \mathbf F_i, \qquad
+        \mathbf r_{ft} = (0, 0, r_{ft})
+
+    :math:`R_i` = ``rpy_to_matrix(foot_rpy)`` (the desired foot orientation in S_robot, as ROBOTIS),
+    :math:`R_x(\pi)` the sensor mounting (``*_foot_ft_link`` is z down), ``r_ft`` [m] the sensor centre
+    above the sole, :math:`s` = ``r_ft_on``. Forces [N], torques [N m]. With :math:`s = 1` this is
+    eq. (4.20), :math:`R (\boldsymbol\tau + \mathbf r_{ft} \times \mathbf F) = R \boldsymbol\tau
+    + (R \mathbf r_{ft}) \times (R \mathbf F)`; ROBOTIS and the thesis omit the lever (:math:`s = 0`).
+    ``r_foot``: :math:`R_i` if the caller has it already. Returns (6,) ``[F, tau]``.
     """
     xp = fast_namespace(scaled, foot_rpy, r_ft_on)
     r_foot = rpy_to_matrix(foot_rpy) if r_foot is None else r_foot
@@ -70,11 +96,17 @@ def ft_to_robot_c(scaled, r_foot, r_ft_on, r_ft):
 
 
 def imu_roll_pitch(quat):
-    """Body (pelvis) roll and pitch [rad] from the ``imu_link`` quaternion (IMU axes -> world, z up).
+    r"""Body (pelvis) roll and pitch [rad] from the ``imu_link`` quaternion (IMU axes -> world, z up).
 
-    ``R_world<-pelvis = R(q) Rz(pi)``; ``roll = atan2(m21, m22)``, ``pitch = atan2(-m20, sqrt(m21^2 + m22^2))``
-    as ROBOTIS (§5.2). ROBOTIS pre-multiplies by Rx(pi) because the MicroStrain driver reports a
-    z-down reference; our quaternion is z-up, so that factor is not applied here.
+    .. math::
+
+        M = R_{world \leftarrow pelvis} = R(q)\, R_z(\pi), \qquad
+        \phi = \operatorname{atan2}(m_{21}, m_{22}), \qquad
+        \theta = \operatorname{atan2}\!\left(-m_{20}, \sqrt{m_{21}^2 + m_{22}^2}\right)
+
+    as ROBOTIS (§5.2; :func:`jaxwalk.rotation.quat_to_mat_row2_c`, :func:`jaxwalk.rotation.row2_to_roll_pitch_c`).
+    ROBOTIS pre-multiplies by Rx(pi) because the MicroStrain driver reports a z-down reference; our
+    quaternion is z-up, so that factor is not applied here.
     """
     return imu_roll_pitch_c((quat[0], quat[1], quat[2], quat[3]))
 

@@ -45,9 +45,26 @@ def balance_offset_feedforward(phase, ref, bo):
 
 
 def imu_corrections(state, imu_f, des_roll, des_pitch, params):
-    """Gyro and angle loops (eq. 4.4-4.5): returns ``(d_roll, d_pitch, errors (4,))``.
+    r"""IMU control, gyro and angle loops (eq. 4.4-4.5, ROBOTIS §5): returns ``(d_roll, d_pitch, errors (4,))``.
 
-    ``imu_f``: the filtered [gyro roll, gyro pitch, roll, pitch], (4,) or 4 components."""
+    For roll (pitch :math:`\theta` the same, with its own gains):
+
+    .. math::
+
+        \Delta\phi_{imu} = -0.1\, \mathrm{PD}_{gyro}\!\left(0 - \omega_\phi^{meas}\right)
+                         - 1.0\, \mathrm{PD}_{angle}\!\left(\phi^{des} - \phi^{meas}\right),
+        \qquad \mathrm{PD}(e) = k_p\, e_k + k_d\, (e_k - e_{k-1})
+
+    :math:`\omega_\phi^{meas}` [rad/s] and :math:`\phi^{meas}` [rad] are the filtered pelvis roll rate
+    and roll (``imu_f``: [gyro roll, gyro pitch, roll, pitch], (4,) or 4 components);
+    :math:`\phi^{des}` = ``des_roll`` [rad]; gains ``balance.foot_roll_gyro_p/d_gain``
+    [rad/(rad/s)] and ``balance.foot_roll_angle_p/d_gain`` [rad/rad], the D terms per 8 ms sample
+    (no :math:`1/T_s`). :math:`\Delta\phi_{imu}` [rad] rotates each foot about its own frame. Signs as
+    implemented, which are ROBOTIS' and eq. (4.4)'s :math:`-(k_p e_\phi + k_d \dot e_\phi)` with
+    :math:`\dot e_\phi = -\omega_\phi`: both terms negative, so a body rolled by :math:`+\phi` (or rolling
+    that way) rolls the feet by :math:`+\phi` too (the thesis: "in the same direction"). Eq. (4.5) as printed has :math:`+k_{p2}(v^{des} - v^{meas})`
+    on the rate term, the opposite sign of eq. (4.4) and the code.
+    """
     xp = fast_namespace(imu_f, des_roll, params)
     f0, f1, f2, f3 = components(imu_f, 4)
     e = (0.0 - f0, 0.0 - f1, des_roll - f2, des_pitch - f3)
@@ -59,7 +76,45 @@ def imu_corrections(state, imu_f, des_roll, des_pitch, params):
 
 
 def step(state: BalanceState, ref, meas, params):
-    """One tick of the ROBOTIS controller. Returns ``(state, corrected ref, Diagnostics)``."""
+    r"""One tick of the ROBOTIS controller. Returns ``(state, corrected ref, Diagnostics)``.
+
+    Written out here (forces in S_robot axes, z up: a loaded foot has :math:`F_z < 0`):
+
+    **IMU z correction**, eq. (4.6)-(4.9), with :math:`\Delta\phi_{imu}, \Delta\theta_{imu}` [rad] of
+    :func:`imu_corrections` and the desired foot positions [m]:
+
+    .. math::
+
+        \Delta z_{imu,rf} = [0\ 0\ 1]\, R_y(\Delta\theta_{imu})\, R_x(\Delta\phi_{imu})
+            \begin{pmatrix} x_{mid \to rf} \\ y_{mid \to rf} \\ 0 \end{pmatrix}, \qquad
+        \begin{pmatrix} x_{mid \to rf} \\ y_{mid \to rf} \end{pmatrix}
+            = \tfrac12 \begin{pmatrix} x^{des}_{robot \to rf} - x^{des}_{robot \to lf} \\
+                                      y^{des}_{robot \to rf} - y^{des}_{robot \to lf} \end{pmatrix},
+
+        \Delta z_{imu,lf} = -\Delta z_{imu,rf}
+
+    (computed per foot from its offset to the midpoint, which is the same).
+
+    **F/T PDs**, Sec. 4.1.3, per foot :math:`i` and ROBOTIS' per-sample PD
+    (:func:`jaxwalk.balance.filters.pd`):
+
+    .. math::
+
+        \Delta x_{ft,i} = 0.001\, \mathrm{PD}(F^{des}_{x,i} - F^{meas}_{x,i}), \quad
+        \Delta y_{ft,i} = 0.001\, \mathrm{PD}(F^{des}_{y,i} - F^{meas}_{y,i}), \quad
+        \Delta z_{ft,i} = 0.001\, \mathrm{PD}(F^{des}_{z,i} - F^{meas}_{z,i}) \;[\mathrm{m}],
+
+        \Delta\phi_{ft,i} = \mathrm{PD}(0 - \tau^{meas}_{x,i}), \quad
+        \Delta\theta_{ft,i} = \mathrm{PD}(0 - \tau^{meas}_{y,i}) \;[\mathrm{rad}]
+
+    force gains in mm/N (hence the 0.001), torque gains in rad/(N m); :math:`F^{des}` of eq. (4.10)
+    (:func:`jaxwalk.balance.phases.robotis_desired_forces`).
+
+    **Sum**, eq. (4.11): :math:`\Delta\phi_i = \Delta\phi_{imu} + \Delta\phi_{ft,i}`,
+    :math:`\Delta\theta_i = \Delta\theta_{imu} + \Delta\theta_{ft,i}`, :math:`\Delta x_i = \Delta x_{ft,i}`,
+    :math:`\Delta y_i = \Delta y_{ft,i}`, :math:`\Delta z_i = \Delta z_{imu,i} + \Delta z_{ft,i}`;
+    the CoB gets ``balance.cob_x/y_offset_m``.
+    """
     xp = fast_namespace(state, ref, meas, params)
     c = params.common
     m_g = c.mass * c.gravity

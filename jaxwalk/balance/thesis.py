@@ -36,7 +36,31 @@ from jaxwalk.xp import component, components, entry, fast_namespace, logical_not
 
 
 def imu_foot_offsets(r_adj, rf_pos, lf_pos, xy_weight):
-    """Eq. (4.12)-(4.13): ``R_adj p_mid->rf - p_mid->rf`` (weight 1) or eq. (4.6) z only (weight 0)."""
+    r"""Foot position corrections of the new IMU control, eq. (4.12)-(4.13) (``xy_weight`` = 1), or
+    ROBOTIS' z-only correction, eq. (4.6)-(4.9) (``xy_weight`` = 0).
+
+    With the IMU roll and pitch corrections :math:`\Delta\phi_{imu}`, :math:`\Delta\theta_{imu}`
+    [rad] (:func:`jaxwalk.balance.robotis.imu_corrections`) in ``r_adj``
+    :math:`= R_y(\Delta\theta_{imu})\, R_x(\Delta\phi_{imu})` (a matrix or its 9 entries), and the
+    desired offset [m] of the right foot from the feet's midpoint in S_robot (eq. 4.7-4.8, with z):
+
+    .. math::
+
+        \mathbf{p}_{mid \to rf} = \tfrac12 \left(\mathbf{p}^{des}_{robot \to rf}
+            - \mathbf{p}^{des}_{robot \to lf}\right)
+          = (x_{mid \to rf},\ y_{mid \to rf},\ z_{mid \to rf}),
+
+        \Delta\mathbf{p}_{imu,rf} = w \left( R_y(\Delta\theta_{imu}) R_x(\Delta\phi_{imu})\,
+            \mathbf{p}_{mid \to rf} - \mathbf{p}_{mid \to rf} \right)
+          + (1 - w) \begin{pmatrix} 0 \\ 0 \\ [0\ 0\ 1]\, R_y(\Delta\theta_{imu}) R_x(\Delta\phi_{imu})
+            \begin{pmatrix} x_{mid \to rf} \\ y_{mid \to rf} \\ 0 \end{pmatrix} \end{pmatrix},
+
+        \Delta\mathbf{p}_{imu,lf} = -\Delta\mathbf{p}_{imu,rf}
+
+    ``w`` = ``thesis.imu_xy_correction``: 1 is eq. (4.12) (the feet stay coplanar and keep their
+    relative position), 0 is eq. (4.6) (z only, the swing height ignored). Returns
+    ``(d_rf (3,), d_lf (3,))`` [m], added to the desired foot positions (eq. 4.19).
+    """
     xp = fast_namespace(r_adj, rf_pos, xy_weight)
     # written out on scalars (cheap in NumPy): full = R p_mid - p_mid, z_only = (R [px, py, 0])_z
     px, py, pz = components(0.5 * (rf_pos - lf_pos), 3)
@@ -79,7 +103,30 @@ def landing_force_target(f_imp, f_end, t, t_imp, ramp_time):
 
 
 def impact_reducer(e, z1, z2, km, kd, kp, dt):
-    """Backward-difference solution of eq. (4.18) for ``z_k`` (0 where every gain is 0)."""
+    r"""Impact reducer of a landed foot, eq. (4.18): the mass-spring-damper
+
+    .. math::
+
+        k_m\, \Delta\ddot z_{landing,i} + k_d\, \Delta\dot z_{landing,i} + k_p\, \Delta z_{landing,i}
+          = F^{des}_{z,i} - F^{meas}_{z,i}
+
+    discretised with backward differences, :math:`\Delta\ddot z \approx (z_k - 2 z_{k-1} + z_{k-2}) / T_s^2`
+    and :math:`\Delta\dot z \approx (z_k - z_{k-1}) / T_s`, and solved for :math:`z_k`:
+
+    .. math::
+
+        z_k = \frac{e + k_m (2 z_{k-1} - z_{k-2}) / T_s^2 + k_d\, z_{k-1} / T_s}
+                   {k_m / T_s^2 + k_d / T_s + k_p}
+
+    ``e`` = :math:`F^{des}_{z,i} - F^{meas}_{z,i}` [N] (z up: a loaded foot has :math:`F_z < 0`;
+    :math:`F^{des}_{z,i}` is the landing target of :func:`landing_force_target`); ``z1``, ``z2`` =
+    :math:`z_{k-1}, z_{k-2}` [m]; ``km`` :math:`k_m` [N s^2/m], ``kd`` :math:`k_d` [N s/m], ``kp``
+    :math:`k_p` [N/m]; ``dt`` = :math:`T_s` [s]. Returns :math:`z_k = \Delta z_{landing,i}` [m], added
+    to the foot's z (eq. 4.19); 0 where the denominator is 0 (every gain 0). Sign: an impact harder
+    than desired (:math:`F^{meas}_{z,i} < F^{des}_{z,i}`, ``e`` > 0) raises the foot (yields).
+    Table E.8 names the type "damping"; jaxwalk's defaults use :math:`k_d` and :math:`k_p`
+    (README "Deviations from the thesis").
+    """
     xp = fast_namespace(e, z1, km)
     den = km / (dt * dt) + kd / dt + kp
     num = e + km * (2.0 * z1 - z2) / (dt * dt) + kd * z1 / dt
@@ -88,7 +135,61 @@ def impact_reducer(e, z1, z2, km, kd, kp, dt):
 
 
 def step(state: BalanceState, ref, meas, params):
-    """One tick of the thesis controller. Returns ``(state, corrected ref, Diagnostics)``."""
+    r"""One tick of the thesis controller. Returns ``(state, corrected ref, Diagnostics)``.
+
+    Forces are the filtered wrenches on the feet in S_robot axes, z up (a loaded foot has
+    :math:`F_z < 0`); :math:`T_s` = ``common.dt`` [s]. The blocks written out here (the others are
+    their functions: :func:`imu_foot_offsets`, :func:`impact_reducer`, :func:`landing_force_target`,
+    :func:`jaxwalk.balance.zmp_estimation.estimate_zmp_c`):
+
+    **DSP force-difference PD**, eq. (4.15)-(4.17), one PD for both feet:
+
+    .. math::
+
+        e_{dsp} = \left(F^{des}_{z,rf} - F^{des}_{z,lf}\right) - \left(F^{meas}_{z,rf} - F^{meas}_{z,lf}\right)
+            \;[\mathrm{N}],
+        \qquad
+        \Delta z_{dsp} = k_p\, e_{dsp,k} + k_d\, \frac{e_{dsp,k} - e_{dsp,k-1}}{T_s} \;[\mathrm{m}],
+
+        \Delta z_{dsp,rf} = 0.5\, \Delta z_{dsp}, \qquad \Delta z_{dsp,lf} = -0.5\, \Delta z_{dsp}
+
+    :math:`k_p` = ``thesis.dsp_fz_p`` [m/N], :math:`k_d` = ``thesis.dsp_fz_d`` [m s/N] (a derivative per
+    second, where ROBOTIS' :func:`jaxwalk.balance.filters.pd` takes one per sample);
+    :math:`e_{dsp,k-1} = e_{dsp,k}` on the tick it switches on (no derivative kick). On from the landing
+    (or at the latest on entering DSP_x_TO_MID) until a detector returns false after both returned
+    true; :math:`F^{des}_{z,i}` of a landed foot is the landing target, else ROBOTIS' nominal. Sign: a
+    right foot that carries more than its share (:math:`F^{meas}_{z,rf}` more negative) gives
+    :math:`e_{dsp} > 0` and rises, the left foot sinks.
+
+    **ZMP control on the CoB**, Sec. 4.2.6 (no equation number), x and y:
+
+    .. math::
+
+        e_{zmp} = p_{zmp}^{model} - p^{est} \;[\mathrm{m}], \qquad
+        \Delta x_{cob} = k_p\, e_{zmp,k} + k_d\, \frac{e_{zmp,k} - e_{zmp,k-1}}{T_s} \;[\mathrm{m}]
+
+    :math:`p_{zmp}^{model}` = ``ref.zmp_model`` (the cart-table ZMP of the plan, eq. 2.3),
+    :math:`p^{est}` the estimate on the Virtual Slope (eq. 4.22-4.30), :math:`k_p` = ``thesis.zmp_p``
+    [m/m], :math:`k_d` = ``thesis.zmp_d`` [s]; while the estimate is invalid the last error is held.
+    An estimated ZMP behind the model's (:math:`e_{zmp,x} > 0`) moves the CoB forward.
+
+    **Sum**, eq. (4.19) as implemented (the horizontal-force and per-foot F_z loops removed), each
+    vertical term returned to 0 by a quintic over ``thesis.z_return_time`` once its controller is off:
+
+    .. math::
+
+        \Delta\phi_i = \Delta\phi_{imu} + \Delta\phi_{ft,i}, \quad
+        \Delta\theta_i = \Delta\theta_{imu} + \Delta\theta_{ft,i}, \quad
+        \Delta x_i = \Delta x_{imu,i}, \quad \Delta y_i = \Delta y_{imu,i},
+
+        \Delta z_i = \Delta z_{imu,i} + \Delta z_{dsp,i} + \Delta z_{offset,i} + \Delta z_{landing,i}
+
+    with :math:`\Delta\phi_{ft,i}, \Delta\theta_{ft,i}` the torque PDs (desired torque 0, ROBOTIS'
+    per-sample PD) and, for an early landing, :math:`\Delta z_{offset,i} = z^{rel}_i(t_{impact}) - z^{rel}_i(t)`
+    [m] times ``thesis.landing_offset_enable``, with :math:`z^{rel}_i` the foot's planned height above
+    the other foot (its vertical motion stops at the impact). The CoB gets
+    ``balance.cob_x/y_offset_m`` + :math:`\Delta x_{cob}` and the ``thesis.cob_roll/pitch_offset``.
+    """
     xp = fast_namespace(state, ref, meas, params)
     c, th = params.common, params.thesis
     dt, m_g, t = c.dt, c.mass * c.gravity, ref.t

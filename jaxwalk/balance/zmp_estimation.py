@@ -1,11 +1,42 @@
-"""Estimation of the real/virtual ZMP from the F/T sensors (thesis Sec. 4.2.5, App. D).
+r"""Estimation of the real/virtual ZMP from the F/T sensors (thesis Sec. 4.2.5, App. D).
 
 Forces/torques are the filtered, scaled wrenches the ankle exerts on each foot, expressed in
-``S_i*`` (origin at the sole point of foot i, axes of S_robot; eq. 4.20). A loaded foot has
-``F_z < 0``. The ZMP ``p_hat`` relative to ``S_i*`` lies on the Zero-Moment Line
-``p_hat x F = tau`` (eq. 4.22) and on the Virtual Slope ``n . p_hat = c0`` (eq. 4.24):
-``F p_hat = V`` with ``F = [[0, Fz, -Fy], [-Fz, 0, Fx], n]``, ``V = [tau_x, tau_y, c0]``
-(eq. 4.26-4.27), ``det F = Fz (F . n)`` (eq. 4.29).
+``S_i*`` (origin at the sole point of foot i, axes of S_robot; eq. 4.20): :math:`\mathbf F_i` [N],
+:math:`\boldsymbol\tau_i` [N m], z up, so a loaded foot has :math:`F_{z,i} < 0`. The ZMP
+:math:`\hat{\mathbf p}_i` [m] relative to ``S_i*`` lies on the Zero-Moment Line (eq. 4.22, whose first
+two rows are eq. 4.23) and on the Virtual Slope (eq. 4.24):
+
+.. math::
+
+    \hat{\mathbf p}_i \times \mathbf F_i = \boldsymbol\tau_i
+    \;\Rightarrow\;
+    \begin{cases}
+      F_{z,i}\, \hat p_{y,i} - F_{y,i}\, \hat p_{z,i} = \tau_{x,i} \\
+      F_{x,i}\, \hat p_{z,i} - F_{z,i}\, \hat p_{x,i} = \tau_{y,i}
+    \end{cases},
+    \qquad
+    k_x \hat p_{x,i} + k_y \hat p_{y,i} + k_z \hat p_{z,i} = c_0
+
+together (eq. 4.26-4.27, 4.29-4.30):
+
+.. math::
+
+    \mathcal F_i\, \hat{\mathbf p}_i = \mathcal V_i, \qquad
+    \mathcal F_i = \begin{pmatrix} 0 & F_{z,i} & -F_{y,i} \\ -F_{z,i} & 0 & F_{x,i} \\ k_x & k_y & k_z \end{pmatrix},
+    \qquad
+    \mathcal V_i = \begin{pmatrix} \tau_{x,i} \\ \tau_{y,i} \\ c_0 \end{pmatrix},
+    \qquad
+    \det \mathcal F_i = F_{z,i}\, (\mathbf F_i \cdot \mathbf n), \quad \mathbf n = (k_x, k_y, k_z)
+
+and in S_robot (eq. 4.28) :math:`\mathbf p^{est} = \mathbf r_{robot \to i} + \mathcal F_i^{-1} \mathcal V_i`.
+
+As implemented: :math:`\mathbf n` is the normal of the current Virtual Slope (``ref.vs_normal``, any
+length and sign), the general form of eq. (4.24) rather than the straight-walk
+:math:`k_y = 0, k_z = -1` of eq. (4.25); :math:`c_0 = 0` (the slope through the foot's origin, as the
+thesis' slope between two footsteps); :math:`\mathbf r_{robot \to i}` are the *desired* foot positions,
+as in the thesis. Where :math:`|F_z| \le` ``FZ_TOL`` or :math:`|\mathbf F \cdot \mathbf n| \le`
+``REL_TOL`` :math:`|\mathbf F| |\mathbf n|` (unloaded, or force parallel to the slope) the estimate is
+invalid (``ok`` false, :math:`\hat{\mathbf p} = 0`).
 """
 
 from __future__ import annotations
@@ -19,10 +50,21 @@ FZ_TOL = 1e-6  # N, |Fz| below this: the foot carries no load
 
 
 def _solve_vs_c(f, k, tx, ty, c0, nnorm, xp):
-    """Cramer's rule on eq. (4.26) on components: ``f = (Fx, Fy, Fz)``, ``k = (kx, ky, kz)``, ``nnorm = |k|``.
+    r"""Eq. (4.26) solved by the adjugate on components: ``f = (Fx, Fy, Fz)`` [N], ``k = (kx, ky, kz)``,
+    ``nnorm = |k|``, ``tx, ty`` [N m], ``c0``.
 
-    Returns ``(px, py, pz, ok)``. Element-wise only, so (..., ) arrays (JAX) and Python floats (the
-    NumPy runtime, :func:`jaxwalk.xp.components`) take the same IEEE operations."""
+    .. math::
+
+        \hat{\mathbf p} = \frac{\operatorname{adj}(\mathcal F)\, \mathcal V}{\det \mathcal F}, \qquad
+        \det \mathcal F = F_z\, (F_x k_x + F_y k_y + F_z k_z) \quad \text{(eq. 4.29)},
+
+        \hat p_x = \frac{-F_x k_y \tau_x - (F_z k_z + F_y k_y)\, \tau_y + F_z F_x c_0}{\det \mathcal F}, \quad
+        \hat p_y = \frac{(F_z k_z + F_x k_x)\, \tau_x + F_y k_x \tau_y + F_y F_z c_0}{\det \mathcal F}, \quad
+        \hat p_z = \frac{-F_z k_y \tau_x + F_z k_x \tau_y + F_z^2 c_0}{\det \mathcal F}
+
+    Returns ``(px, py, pz, ok)`` [m]; ``ok`` false (and 0) as the module docstring says. Element-wise
+    only, so (..., ) arrays (JAX) and Python floats (the NumPy runtime, :func:`jaxwalk.xp.components`)
+    take the same IEEE operations."""
     fx, fy, fz = f
     kx, ky, kz = k
     fn = fx * kx + fy * ky + fz * kz
@@ -53,13 +95,14 @@ def _solve_vs(force, torque, normal, c0):
 
 
 def _ssp_c(f, t, r, k, nnorm, c0, xp):
-    """Eq. (4.28) on components: ``r + F^-1 V``. Returns ``(px, py, pz, ok)``."""
+    r"""Eq. (4.28) on components: :math:`\mathbf p^{est} = \mathbf r_{robot \to i} + \mathcal F_i^{-1} \mathcal V_i`
+    [m]. Returns ``(px, py, pz, ok)``."""
     px, py, pz, ok = _solve_vs_c(f, k, t[0], t[1], c0, nnorm, xp)
     return r[0] + px, r[1] + py, r[2] + pz, ok
 
 
 def _dsp_c(f_r, t_r, f_l, t_l, r_r, r_l, k, nnorm, c0, xp):
-    """Eq. (D.5)-(D.9) on components (see :func:`zmp_dsp`). Returns ``(px, py, pz, ok)``."""
+    """Eq. (D.5)-(D.9) on components (the equations in :func:`zmp_dsp`). Returns ``(px, py, pz, ok)``."""
     dx, dy, dz = r_l[0] - r_r[0], r_l[1] - r_r[1], r_l[2] - r_r[2]
     ftot = (f_r[0] + f_l[0], f_r[1] + f_l[1], f_r[2] + f_l[2])
     flx, fly, flz = f_l
@@ -70,7 +113,8 @@ def _dsp_c(f_r, t_r, f_l, t_l, r_r, r_l, k, nnorm, c0, xp):
 
 
 def zmp_on_virtual_slope(force, torque, normal, c0=0.0):
-    """ZMP ``p_hat`` (3,) relative to the foot frame ``S_i*`` from eq. (4.26).
+    r"""ZMP :math:`\hat{\mathbf p}` (3,) [m] relative to the foot frame ``S_i*``: :math:`\mathcal F \hat{\mathbf p} = \mathcal V`,
+    eq. (4.26)-(4.27) (matrices in the module docstring, solution in :func:`_solve_vs_c`).
 
     Solves the first two moment equations of ``p_hat x F = tau`` (eq. 4.23) together with the
     Virtual Slope plane ``n . p_hat = c0`` (eq. 4.24). ``force``/``torque``: the wrench acting on
@@ -97,7 +141,14 @@ def zmp_on_virtual_slope(force, torque, normal, c0=0.0):
 
 
 def zmp_ssp(force, torque, r_foot, normal, c0=0.0):
-    """ZMP in S_robot at SSP: ``p_est = r_robot->i + F^-1 V`` (eq. 4.28). Returns ``(p, ok)``."""
+    r"""ZMP in S_robot at SSP, eq. (4.28):
+
+    .. math::
+
+        \mathbf p^{est} = \mathbf r_{robot \to i} + \mathcal F_i^{-1} \mathcal V_i \;[\mathrm{m}]
+
+    ``force`` [N], ``torque`` [N m] of the stance foot in ``S_i*``; ``r_foot`` :math:`\mathbf r_{robot \to i}`
+    [m]. Returns ``(p, ok)``."""
     xp = fast_namespace(force, torque, r_foot, normal, c0)
     k, nnorm = _normal_c(normal, xp)
     px, py, pz, ok = _ssp_c(components(force, 3), components(torque, 2), components(r_foot, 3), k, nnorm, c0, xp)
@@ -105,10 +156,26 @@ def zmp_ssp(force, torque, r_foot, normal, c0=0.0):
 
 
 def zmp_dsp(f_r, t_r, f_l, t_l, r_rf, r_lf, normal, c0=0.0):
-    """ZMP in S_robot at DSP, relative to ``S_rf*`` (eq. D.5-D.9). Returns ``(p, ok)``.
+    r"""ZMP in S_robot at DSP, solved relative to ``S_rf*`` (eq. D.5-D.9). Returns ``(p, ok)``.
 
-    ``p_hat x F_tot = r_rf->lf x F_lf + tau_tot``; with the slope plane this is eq. (4.26) with
-    ``F_tot`` and ``V = [Fz_l y - Fy_l z + tau_x,tot, Fx_l z - Fz_l x + tau_y,tot, c0]``.
+    With :math:`\mathbf F_{tot} = \mathbf F_{rf} + \mathbf F_{lf}`, :math:`\boldsymbol\tau_{tot} =
+    \boldsymbol\tau_{rf} + \boldsymbol\tau_{lf}` (eq. D.2) and :math:`(x, y, z) = \mathbf r_{rf \to lf} =
+    \mathbf r_{robot \to lf} - \mathbf r_{robot \to rf}` [m] (desired positions):
+
+    .. math::
+
+        \hat{\mathbf p}^{est} \times \mathbf F_{tot} = \mathbf r_{rf \to lf} \times \mathbf F_{lf}
+            + \boldsymbol\tau_{tot} \quad \text{(D.6)},
+        \qquad
+        \mathbf p^{est} = \mathbf r_{robot \to rf} + \mathcal F^{-1} \mathcal V \quad \text{(D.8)},
+
+        \mathcal F = \begin{pmatrix} 0 & F_{z,tot} & -F_{y,tot} \\ -F_{z,tot} & 0 & F_{x,tot} \\
+                                    k_x & k_y & k_z \end{pmatrix}, \quad
+        \mathcal V = \begin{pmatrix} F_{z,lf}\, y - F_{y,lf}\, z + \tau_{x,tot} \\
+                                    F_{x,lf}\, z - F_{z,lf}\, x + \tau_{y,tot} \\ c_0 \end{pmatrix}
+            \quad \text{(D.9)}
+
+    Forces [N], torques [N m] in ``S_rf*`` / ``S_lf*`` axes (S_robot), ``r_rf``, ``r_lf`` [m].
     """
     xp = fast_namespace(f_r, t_r, f_l, t_l, r_rf, r_lf, normal)
     k, nnorm = _normal_c(normal, xp)
@@ -134,8 +201,9 @@ def estimate_zmp_c(f_r, t_r, f_l, t_l, r_r, r_l, normal, on_r, on_l, c0=0.0):
 
 
 def estimate_zmp(force, torque, r_feet, normal, on_ground, c0=0.0):
-    """ZMP in S_robot from both feet: DSP formula if both feet are on the ground, SSP formula of the
-    loaded foot if one is, ``ok = False`` if none (Sec. 4.2.5; the landing detector decides).
+    """ZMP in S_robot [m] from both feet: the DSP formula (:func:`zmp_dsp`, eq. D.8) if both feet are
+    on the ground, the SSP formula of the loaded foot (:func:`zmp_ssp`, eq. 4.28) if one is, ``ok =
+    False`` if none (Sec. 4.2.5; the landing detector decides).
 
     ``force``, ``torque``, ``r_feet``: (2, 3) [right, left]; ``on_ground``: (2,) bool.
     """
