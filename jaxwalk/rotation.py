@@ -13,11 +13,11 @@ Conventions (MuJoCo's):
 * Products are Hamilton's: ``R(a b) = R(a) R(b)`` (``b`` first, then ``a``), as ``mju_mulQuat``.
 * Roll-pitch-yaw ``(r, p, y)`` [rad] is the ZYX convention of ROBOTIS' ``getRotation4d``:
   ``R = Rz(y) Ry(p) Rx(r)``; extraction gives ``p`` in ``[-pi/2, pi/2]``.
-* A rotation "on components" (the ``*_c`` functions) is its 9 matrix entries, row-major
-  ``(m00, m01, m02, m10, ..., m22)``: Python floats in the NumPy runtime (a 3x3 NumPy op costs
-  ~1-3 us, the written-out product on floats ~1 us), (...)-arrays under JAX (the same element-wise
-  operations; XLA may round the sums of products differently from its own matmul in the last ulp).
-  The matrix functions are these, stacked.
+* The ``*_c`` functions take and return tuples of components: a quaternion's 4, a matrix's 9
+  entries, row-major ``(m00, m01, m02, m10, ..., m22)``: Python floats in the NumPy runtime (a
+  3x3 NumPy op costs ~1-3 us, the written-out product on floats ~1 us), (...)-arrays under JAX
+  (the same element-wise operations; XLA may round the sums of products differently from its own
+  matmul in the last ulp). The matrix functions are these, stacked.
 
 Tests: ``tests/test_rotation.py`` checks each function against MuJoCo C (``mju_mulQuat``,
 ``mju_rotVecQuat``, ``mju_quat2Mat``, ``mju_negQuat``, ``mju_mat2Quat``) and SciPy's
