@@ -185,7 +185,7 @@ def test_ankle_stiffness_range_overrides_only_the_ankles(setup):
     a = jax.tree.map(np.asarray, R.sample_worlds(spec, jax.random.PRNGKey(4), mx, 8))
     b = jax.tree.map(np.asarray, R.sample_worlds(wide, jax.random.PRNGKey(4), mx, 8))
     ank = np.array(R.ANKLE_JOINTS)
-    assert [m.joint(int(i) + 1).name[-4:] for i in ank] == ["an_p", "an_r"] * 2
+    assert [m.actuator(int(i)).name[-4:] for i in ank] == ["an_p", "an_r"] * 2  # actuator order = LEG_JOINTS
     other = np.setdiff1d(np.arange(12), ank)
     np.testing.assert_array_equal(b.model.kp_scale[:, other], a.model.kp_scale[:, other])
     np.testing.assert_array_equal(b.model.kv_scale[:, other], a.model.kv_scale[:, other])
