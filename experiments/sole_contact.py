@@ -41,7 +41,7 @@ def static_cop(offsets=OFFSETS, settle_s: float = 2.0):
     from jaxwalk import robot
 
     m = robot.load_model("johnny5")
-    names = [m.joint(i + 1).name for i in range(12)]
+    names = list(robot.LEG_JOINTS)  # actuator (ctrl) order
     pitch = {i: (1.0 if names[i].startswith("r_") else -1.0) for i in range(12) if names[i].endswith("an_p")}
     sole = {i for i in range(m.ngeom) if m.geom(i).name.startswith("r_sole_")}
     rows = []
