@@ -81,6 +81,7 @@ from typing import Optional
 import numpy as np
 
 from jaxwalk.kinematics import JOINT_LOWER, JOINT_UPPER, LEG_JOINTS
+from jaxwalk.rotation import quat_conj, quat_mul
 
 # ---------------------------------------------------------------- constants with their sources
 TICK = 0.008  # s, ROBOTIS control_cycle (THORMANG3.robot, ROBOTIS_STACK §1.4, §2.2; thesis App. E T_s)
@@ -362,22 +363,23 @@ def _qconj(q):
     return np.asarray(q) * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def _quat_from_msg(q_wxyz, ref: ImuReference):
-    """Bag quaternion (wxyz) -> ``imu_quat``: ``Rx(pi) * q`` for a z-down reference (exact sign swaps)."""
+_RX_PI = np.array([0.0, 1.0, 0.0, 0.0])  # Rx(pi), wxyz
+
+
+def _imu_from_msg(q_wxyz, ref: ImuReference):
+    """Bag quaternion (wxyz) -> ``imu_quat``: ``Rx(pi) * q`` for a z-down reference."""
     q = np.asarray(q_wxyz, np.float64)
     if ref == ImuReference.Z_UP:
         return q.copy()
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([-x, w, -z, y], axis=-1)  # (0, 1, 0, 0) * (w, x, y, z)
+    return quat_mul(np.broadcast_to(_RX_PI, q.shape), q)
 
 
-def _quat_to_msg(q_wxyz, ref: ImuReference):
-    """Inverse of :func:`_quat_from_msg`."""
+def _imu_to_msg(q_wxyz, ref: ImuReference):
+    """Inverse of :func:`_imu_from_msg`: ``Rx(pi)^-1 * q`` (= ``Rx(-pi) * q``)."""
     q = np.asarray(q_wxyz, np.float64)
     if ref == ImuReference.Z_UP:
         return q.copy()
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([x, -w, z, -y], axis=-1)
+    return quat_mul(np.broadcast_to(quat_conj(_RX_PI), q.shape), q)
 
 
 def _sign_continuous(q):
@@ -791,7 +793,7 @@ def _read_topic(reader, ts, conns, top, msgtype, keys, m: Mapping) -> list:
         elif msgtype == WRENCH_STAMPED:
             values = {k: arr("ft", 6)}
         else:
-            values = {"imu_quat": _quat_from_msg(arr("quat", 4), m.imu_reference), "gyro": arr("gyro", 3),
+            values = {"imu_quat": _imu_from_msg(arr("quat", 4), m.imu_reference), "gyro": arr("gyro", 3),
                       "accel": arr("acc", 3)}
         out.append(_Stream(key=k, source=top, t_ns=t_ns, values=values, msgtype=msgtype,
                            frame_ids=tuple(sorted(frames)), stamps=how))
@@ -839,7 +841,7 @@ def bag_messages(log: RobotLog, mapping=None) -> list:
     t0 = int(log.meta.get("t0_ns", DEFAULT_T0_NS))
     stamps = t0 + np.round(log.t * 1e9).astype(np.int64)
     names = [m.joint_name(j) for j in LEG_JOINTS]
-    quat = _quat_to_msg(log.imu_quat, m.imu_reference)
+    quat = _imu_to_msg(log.imu_quat, m.imu_reference)
     zeros9 = np.zeros(9)
     out = []
     for top, k in used.items():

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from jaxwalk import logs as L
-from jaxwalk.balance.preprocess import body_roll_pitch_quat, quat_to_matrix
+from jaxwalk.balance.preprocess import body_roll_pitch_quat
+from jaxwalk.rotation import quat_to_mat
 from jaxwalk.kinematics import LEG_JOINTS, initial_pose_angles
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,7 +34,7 @@ def make_log(n=200, with_ik=True) -> L.RobotLog:
     qq = np.concatenate([quat[:1], quat, quat[-1:]])
     gyro = L._rotvec(L._qmul(L._qconj(qq[:-2]), qq[2:])) / (2 * L.TICK)  # body rates, central differences
     gyro[[0, -1]] *= 2.0
-    accel = np.stack([quat_to_matrix(q).T @ np.array([0.0, 0.0, 9.81]) for q in quat])
+    accel = np.stack([quat_to_mat(q).T @ np.array([0.0, 0.0, 9.81]) for q in quat])
     return L.RobotLog(t=t, q_goal=q_goal, q_present=q_present, dq_present=dq, ft_right=ft_r, ft_left=ft_l,
                       imu_quat=quat, gyro=gyro, accel=accel, q_ik=(q_goal - 0.001) if with_ik else None,
                       meta={"t0_ns": T0_NS})
@@ -104,7 +105,7 @@ def test_imu_quaternion_convention_is_the_walking_modules(log):
     q_msg = np.array([o.w, o.x, o.y, o.z])
     rx_pi = np.array([0.0, 1.0, 0.0, 0.0])
     np.testing.assert_allclose(L._qmul(rx_pi, q_msg), log.imu_quat[0], atol=1e-15)
-    np.testing.assert_allclose(L._quat_from_msg(q_msg, L.ImuReference.Z_DOWN), log.imu_quat[0], atol=0)
+    np.testing.assert_allclose(L._imu_from_msg(q_msg, L.ImuReference.Z_DOWN), log.imu_quat[0], atol=1e-15)
 
 
 def test_npz_and_csv_round_trips(tmp_path, log):
