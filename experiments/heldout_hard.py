@@ -25,7 +25,7 @@ PRESETS = {"OPC (preset robotis)": "robotis", "E.7 (preset thor_mang)": "thor_ma
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rollouts", type=int, default=16, help="worlds per scenario (default 16)")
-    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"))
+    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_mid", "dynamixel_soft"))
     ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"))
     ap.add_argument("--tuned", action="append", default=[], metavar="NAME=EXPORT_DIR",
                     help="a tuned gain set: jaxwalk.export directory (repeatable)")

@@ -17,6 +17,8 @@ import sys
 import time
 from pathlib import Path
 
+from jaxwalk import servo as SV
+
 COMPILE_NOTICE = "compiling the closed loop (first call, ~1 min on CPU; less when the JAX cache has it)"
 _WARP_LINES = ("Failed to import warp", "Failed to import mujoco_warp")
 
@@ -397,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--controller", default="robotis", choices=("open_loop", "robotis", "thesis"))
     p.add_argument("--noise", default="none", choices=("none", "thesis"))
-    p.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"),
+    p.add_argument("--servo", default="spring", choices=SV.SERVO_MODELS,
                    help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
     p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")

@@ -96,7 +96,7 @@ def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0, 
 MODELS = {
     "spring": ("spring", "rigid"), "dynamixel": ("dynamixel", "rigid"), "dynamixel_soft": ("dynamixel_soft", "rigid"),
     "spring+sole": ("spring", "rubber"), "dynamixel+sole": ("dynamixel", "rubber"),
-    "dynamixel_soft+sole": ("dynamixel_soft", "rubber"),
+    "dynamixel_mid+sole": ("dynamixel_mid", "rubber"), "dynamixel_soft+sole": ("dynamixel_soft", "rubber"),
 }
 
 

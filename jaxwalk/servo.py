@@ -96,9 +96,11 @@ SCALE_VEL_I = 4.0 * SCALE_VEL_P  # (N m/rad) per LSB: K_vi / K_vp = 4 1/s x (I /
 BRAKE_DAMPING = 20.0  # N m s/rad, assumption: the dynamic brake of a servo that shut down
 THERMAL_TIME = 5.0  # s, assumption: time constant of the overload state
 TRIP_LEVEL = 1.6  # assumption: overload state that trips (tau/tau_cont)^2
-# model variants: factors on the (position P, velocity P, velocity I) scales above. "dynamixel_soft"
-# halves the loops (knee K_pp K_vp = 2500 N m/rad): the range the reality checks explore (README)
-VARIANTS = {"dynamixel": (1.0, 1.0, 1.0), "dynamixel_soft": (0.5, 0.5, 0.5)}
+# model variants: factors on the (position P, velocity P, velocity I) scales above, the range of the scale
+# assumption the reality checks explore (README): knee K_pp K_vp = 10000 (dynamixel), 4900 (dynamixel_mid)
+# and 2500 N m/rad (dynamixel_soft)
+VARIANTS = {"dynamixel": (1.0, 1.0, 1.0), "dynamixel_mid": (0.7, 0.7, 0.7), "dynamixel_soft": (0.5, 0.5, 0.5)}
+SERVO_MODELS = ("spring", *VARIANTS)  # what SimConfig.servo, jobs and the CLI accept
 
 
 def _per_joint(d) -> np.ndarray:

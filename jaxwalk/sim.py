@@ -39,7 +39,7 @@ from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 DT = 0.008
-SERVOS = ("spring", "dynamixel", "dynamixel_soft")  # jaxwalk.servo.VARIANTS
+SERVOS = SV.SERVO_MODELS  # "spring" and jaxwalk.servo.VARIANTS
 MAX_STARTUP = 60.0  # s: the SetBalanceParam blend (reality check (e) stretches it to 40 s for a slow CoM shift)
 SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WIDTH / 2, T.SOLE_LATERAL_OFFSET
 
@@ -62,7 +62,7 @@ class SimConfig:
     startup: float = 2.0
     # leg servos: "spring" = MuJoCo position actuators with ROBOTIS's Gazebo stiffness (the old model);
     # "dynamixel" = the H54 cascade of jaxwalk.servo per substep, 8 ms command latency, overload shutdown;
-    # "dynamixel_soft" = the same with the loops halved (jaxwalk.servo.VARIANTS)
+    # "dynamixel_mid" / "dynamixel_soft" = the same with the loops x0.7 / x0.5 (jaxwalk.servo.VARIANTS)
     servo: str = "spring"
 
     @property

@@ -23,6 +23,7 @@ import numpy as np
 
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
+from jaxwalk.servo import SERVO_MODELS
 from jaxwalk.limits import export_range
 from tuning import scenarios as SC
 
@@ -161,7 +162,7 @@ description = "str"                # optional
 controller = "robotis" | "thesis"
 preset = "robotis" | "ppc" | "thor_mang" | "thesis_start" | "zero"   # source of the un-searched leaves
 robot = "johnny5" | "nominal"      # MJCF variant (default johnny5)
-servo = "spring" | "dynamixel" | "dynamixel_soft"   # leg servo model (default spring; jaxwalk.servo)
+servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo model (default spring; jaxwalk.servo)
 sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
 seed = int >= 0                    # every generation's key = fold_in(fold_in(key(seed), 0), generation)
 dtype = "float32" | "float64"      # dtype of the Params handed to the evaluator
@@ -467,7 +468,7 @@ def job_from_dict(d: dict) -> Job:
     controller = r.get(d, "controller", "", str, choices=CONTROLLERS)
     preset = r.get(d, "preset", "", str, choices=JP.PRESETS)
     robot = r.get(d, "robot", "", str, "johnny5", choices=ROBOTS)
-    servo = r.get(d, "servo", "", str, "spring", choices=("spring", "dynamixel", "dynamixel_soft"))
+    servo = r.get(d, "servo", "", str, "spring", choices=SERVO_MODELS)
     sole = r.get(d, "sole", "", str, "rubber", choices=("rubber", "rigid"))
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
