@@ -399,7 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--controller", default="robotis", choices=("open_loop", "robotis", "thesis"))
     p.add_argument("--noise", default="none", choices=("none", "thesis"))
-    p.add_argument("--servo", default="spring", choices=SV.SERVO_MODELS,
+    p.add_argument("--servo", default=SV.DEFAULT_SERVO, choices=SV.SERVO_MODELS,
                    help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
     p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")

@@ -101,6 +101,9 @@ TRIP_LEVEL = 1.6  # assumption: overload state that trips (tau/tau_cont)^2
 # and 2500 N m/rad (dynamixel_soft)
 VARIANTS = {"dynamixel": (1.0, 1.0, 1.0), "dynamixel_mid": (0.7, 0.7, 0.7), "dynamixel_soft": (0.5, 0.5, 0.5)}
 SERVO_MODELS = ("spring", *VARIANTS)  # what SimConfig.servo, jobs and the CLI accept
+# the default leg servo of every rollout, job and CLI command (README "reality checks": the variant that
+# passes the most checks). Gradients stay on "spring" (the encoder's rounding has no derivative).
+DEFAULT_SERVO = "spring"
 
 
 def _per_joint(d) -> np.ndarray:

@@ -63,7 +63,7 @@ class SimConfig:
     # leg servos: "spring" = MuJoCo position actuators with ROBOTIS's Gazebo stiffness (the old model);
     # "dynamixel" = the H54 cascade of jaxwalk.servo per substep, 8 ms command latency, overload shutdown;
     # "dynamixel_mid" / "dynamixel_soft" = the same with the loops x0.7 / x0.5 (jaxwalk.servo.VARIANTS)
-    servo: str = "spring"
+    servo: str = SV.DEFAULT_SERVO
 
     @property
     def startup_ticks(self) -> int:
@@ -471,7 +471,7 @@ def _model(variant: str, sole: str = "rubber"):
 
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
-             servo: str = "spring", sole: str = "rubber"):
+             servo: Optional[str] = None, sole: str = "rubber"):
     """Tuning evaluator (``tuning.evaluators.sim_evaluator``): every candidate on the same rollouts.
 
     ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: a
@@ -492,6 +492,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
 
     from tuning.scenarios import world_spec
 
+    servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
     model, mx = _model(robot, sole)
     entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
     scen, n_ticks, _ = build_rollouts(entries, key, model)
@@ -605,7 +606,7 @@ def broadcast_params(params, n: int):
 
 def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0, params=None,
              gait_variant=None, log=False, model=None, chunk=None, progress=None, n_ticks=None, startup=None,
-             servo="spring", sole="rubber"):
+             servo=SV.DEFAULT_SERVO, sole="rubber"):
     """Run ``batch`` rollouts; returns ``(Outcome as NumPy, Log or None, info dict)``.
 
     ``params``: a :class:`jaxwalk.params.Params` (broadcast to the batch) or one with a leading
@@ -682,13 +683,13 @@ def summary(outcome: Outcome, info: dict, scenario: str, batch: int) -> dict:
         "mean_time_over_continuous_s": float(np.mean(o.time_over_continuous)),
         "mean_time_tipping_s": float(np.mean(o.time_tipping)),
         "sim_seconds": float(info["sim_seconds"]), "wall_seconds": float(info["wall_seconds"]),
-        "devices": info["devices"], "servo": info.get("servo", "spring"),
+        "devices": info["devices"], "servo": info.get("servo", "spring"), "sole": info.get("sole", "rigid"),
         "overload_rate": float(np.mean(np.asarray(o.failure) == FAIL_OVERLOAD)),
     }
 
 
 def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controller: str, robot: str = "johnny5",
-                    return_outcome: bool = False, progress=None, servo: str = "spring", sole: str = "rubber"):
+                    return_outcome: bool = False, progress=None, servo: str = SV.DEFAULT_SERVO, sole: str = "rubber"):
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that

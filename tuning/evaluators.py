@@ -58,7 +58,7 @@ def sim_evaluator(job: Job) -> Callable:
 
     chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
-    sv = ({} if job.servo == "spring" else {"servo": job.servo}) | {"sole": job.sole}
+    sv = {"servo": job.servo, "sole": job.sole}
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:

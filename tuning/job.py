@@ -23,7 +23,7 @@ import numpy as np
 
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
-from jaxwalk.servo import SERVO_MODELS
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.limits import export_range
 from tuning import scenarios as SC
 
@@ -122,7 +122,7 @@ class Job:
     optimizer: Optimizer = Optimizer()
     heldout: HeldOut = HeldOut()
     robot: str = "johnny5"
-    servo: str = "spring"  # leg servo model (jaxwalk.sim.SimConfig.servo)
+    servo: str = DEFAULT_SERVO  # leg servo model (jaxwalk.sim.SimConfig.servo; gradient jobs: "spring")
     sole: str = "rubber"  # foot sole model (jaxwalk.robot.load_model)
     seed: int = 0
     dtype: str = "float32"
@@ -468,7 +468,7 @@ def job_from_dict(d: dict) -> Job:
     controller = r.get(d, "controller", "", str, choices=CONTROLLERS)
     preset = r.get(d, "preset", "", str, choices=JP.PRESETS)
     robot = r.get(d, "robot", "", str, "johnny5", choices=ROBOTS)
-    servo = r.get(d, "servo", "", str, "spring", choices=SERVO_MODELS)
+    servo = r.get(d, "servo", "", str, None, choices=SERVO_MODELS)  # None: the default, set below
     sole = r.get(d, "sole", "", str, "rubber", choices=("rubber", "rigid"))
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
@@ -479,6 +479,8 @@ def job_from_dict(d: dict) -> Job:
     optimizer = _optimizer(r, r.table(d, "optimizer", "optimizer"))
     heldout = _heldout(r, r.table(d, "heldout", "heldout"))
     r.leftover(d, "", TOP_KEYS)
+    if servo is None:  # gradients need the spring servo (the Dynamixel encoder's rounding has no derivative)
+        servo = "spring" if optimizer.kind == "gradient" else DEFAULT_SERVO
     if servo != "spring" and optimizer.kind == "gradient":
         r.err(f"servo = {servo!r} with optimizer.kind = 'gradient': gradients need servo = 'spring' (the Dynamixel "
               "encoder quantisation has zero derivative)")

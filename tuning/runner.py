@@ -343,9 +343,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
                 f"({', '.join(request['rollouts'])}) with the log on")
             kw = {"progress": lambda k, n, lab: say(f"replay: rendered {k}/{n} ({lab})")} \
                 if _accepts(fn, "progress") else {}
-            if job.servo != "spring":
-                kw["servo"] = job.servo
-            kw["sole"] = job.sole
+            kw["servo"], kw["sole"] = job.servo, job.sole
             res = fn(params, scenarios, key, request["rollouts"], out_dir, controller=job.controller, robot=job.robot,
                      **kw)
             return {"method": f"{module}.record_rollouts", "result": str(res)}
@@ -848,8 +846,7 @@ def render_replay(run_dir) -> dict:
           flush=True)
     kw = {"progress": lambda k, n, lab: print(f"replay: rendered {k}/{n} ({lab})", flush=True)} \
         if _accepts(sim.record_rollouts, "progress") else {}
-    if req.get("servo", "spring") != "spring":
-        kw["servo"] = req["servo"]
+    kw["servo"] = req.get("servo", "spring")  # requests name their servo unless it was the spring
     kw["sole"] = req.get("sole", "rigid")  # requests written before the rubber sole ran on the rigid one
     path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
