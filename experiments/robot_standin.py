@@ -3,21 +3,26 @@
 MuJoCo C at a 1 ms timestep, 8 substeps per 8 ms tick. The run starts with the robot's start-up
 (``Runtime.startup`` s at plan times t < 0, the 2 s SetBalanceParam blend while standing, as every
 ``jaxwalk.sim`` rollout), then walks the plan from t = 0. Each tick reads the sensors with
-``jaxwalk.robot.true_measurements(data.sensordata)``, calls ``Runtime.step`` and writes
-``data.ctrl[:12]``. Default gait: ``straight_walk(n_steps=10, length=0.1, step_time=1.0,
-dsp_ratio=0.2)``. Reports success (no fall: pelvis height > 0.5 m and |roll|, |pitch| < 0.23 rad
-until the end), the distance walked, the runtime's ms per tick, and where a fall happened (time,
-step, ROBOTIS phase).
+``jaxwalk.robot.true_measurements(data.sensordata)``, calls ``Runtime.step`` and hands the 12 joint
+commands to the leg servos of :class:`jaxwalk.plant_c.Plant` (``--servo``: ``spring`` writes them to
+the position actuators' ``data.ctrl[:12]``; ``dynamixel`` / ``dynamixel_soft`` run the H54 cascade per
+physics substep, here 1 ms, on last cycle's goal). ``--sole``: the foot's sole model. Default gait:
+``straight_walk(n_steps=10, length=0.1, step_time=1.0, dsp_ratio=0.2)``. Reports success (no fall:
+pelvis height > 0.5 m and |roll|, |pitch| < 0.23 rad until the end, and no servo overload shutdown,
+which ends the run as in ``jaxwalk.sim``), the distance walked, the runtime's ms per tick, and where a
+fall or a shutdown happened (time, step, ROBOTIS phase, the tripped joints).
 
     python experiments/robot_standin.py [--params DIR_OR_FILE | --defaults robotis|thesis_start|both]
-        [--variant nominal|johnny5] [--steps 10] [--no-mjx]
+        [--variant nominal|johnny5] [--servo spring|dynamixel|dynamixel_soft] [--sole rubber|rigid]
+        [--steps 10] [--no-mjx]
 
 ``--defaults both`` runs the robotis and the thesis_start presets one after the other.
 
 MJX comparison (:func:`compare_mjx`; skipped with ``--no-mjx`` or when ``--steps`` != 10, as the
 plan must be the ``default_gait`` scenario's): the same plan, controller kind and parameters (the
 export's, with the safety overrides the runtime applies) in ``jaxwalk.sim.simulate("default_gait",
-noise="none", batch=1, log=True, model=<the same variant>)``. NB the physics differ on purpose:
+noise="none", batch=1, log=True, model=<the same variant and sole>, servo=<the same servo>)``. NB
+the physics differ on purpose:
 this stand-in steps MuJoCo C (float64) at 1 ms x 8 substeps, the MJX model (float32) at its own
 2 ms x 4 substeps. Both CoB paths (pelvis ``cob`` site) are expressed in the plan frame S_global
 (start feet middle of the plan at the origin): world minus (soles middle at the start - plan start
@@ -45,10 +50,12 @@ def roll_pitch(quat):
             float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))))
 
 
-def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True, timestep=0.001):
+def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True, timestep=0.001,
+        servo="spring", sole="rubber"):
     import mujoco
 
-    from jaxwalk import robot
+    from jaxwalk import plant_c, robot
+    from jaxwalk import servo as SV
     from jaxwalk.balance.phases import ROBOTIS_PHASE_NAMES
     from jaxwalk.gait import straight_walk
     from jaxwalk.runtime import Runtime
@@ -59,14 +66,15 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     plan = straight_walk(n_steps=n_steps, length=0.1, step_time=1.0, dsp_ratio=0.2)
     rt.load_plan(plan)
     ref_g = generate_numpy(plan, rt.gait_config)  # S_global: the plan frame
-    m = robot.load_model(variant)
+    m = robot.load_model(variant, sole=sole)
     n_sub = int(round(0.008 / timestep))
     if n_sub < 1 or abs(n_sub * timestep - 0.008) > 1e-12:
         raise ValueError(f"timestep={timestep} s must divide the 8 ms tick")
     m.opt.timestep = timestep
+    plant = plant_c.Plant(m, servo)  # the leg servos (no model errors: the nominal world)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("init").id)
-    mujoco.mj_forward(m, d)
+    plant.reset(d)  # ctrl as jaxwalk.sim.rollout starts it, mj_forward
     x0 = float(d.qpos[0])
     sid = {nm: m.site(nm).id for nm in ("r_sole", "l_sole", "cob")}
     # world -> plan frame: soles middle at the start minus the plan's start feet middle (as jaxwalk.sim)
@@ -85,9 +93,7 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
         a = time.perf_counter()
         q, st = rt.step(meas, t)
         t_ms.append((time.perf_counter() - a) * 1e3)
-        d.ctrl[:12] = q
-        for _ in range(n_sub):
-            mujoco.mj_step(m, d)
+        plant.tick(d, q)
         if k >= 0:
             cob[k], xs[k] = d.site_xpos[sid["cob"]] - offset, d.qpos[0] - x0
         roll, pitch = roll_pitch(d.qpos[3:7])
@@ -96,18 +102,26 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
             fall_info = dict(t=t, step=st.step_index, phase=phase, z=float(d.qpos[2]), roll=roll, pitch=pitch)
             fell = True
             break
+        if plant.tripped.any():  # overload shutdown (latched): the end of the run, as in jaxwalk.sim
+            phase = ROBOTIS_PHASE_NAMES[st.phase] if rt.kind == "robotis" and 0 <= st.phase < 9 else st.phase
+            fall_info = dict(t=t, step=st.step_index, phase=phase, overload_shutdown=plant.tripped_joints())
+            fell = True
+            break
         if st.stopped and fall_info is None:
             fall_info = dict(t=t, step=st.step_index, phase=st.phase, reason=st.reason)
     res = dict(success=not fell, distance_m=float(d.qpos[0]) - x0, ticks=max(k + 1, 0), fall=fall_info,
                ms_per_tick_median=float(np.median(t_ms)), ms_per_tick_p99=float(np.percentile(t_ms, 99)),
-               kind=rt.kind, variant=variant, timestep=timestep, params=rt.params, plan=plan, n_plan_ticks=rt.n_ticks,
+               kind=rt.kind, variant=variant, servo=servo, sole=sole, timestep=timestep, params=rt.params, plan=plan,
+               n_plan_ticks=rt.n_ticks, max_heat=float(np.max(plant.state.heat)) if plant.dynamixel else None,
                cob=cob[:max(k + 1, 0)], x=xs[:max(k + 1, 0)], cob0=cob0, startup=rt.startup)
     if verbose:
-        print(f"controller {rt.kind}, model {variant}, {rt.startup:g} s start-up + {n_steps} steps, "
-              f"MuJoCo C {timestep * 1e3:g} ms x {n_sub} substeps")
+        print(f"controller {rt.kind}, model {variant}, servo {servo}, sole {sole}, {rt.startup:g} s start-up + "
+              f"{n_steps} steps, MuJoCo C {timestep * 1e3:g} ms x {n_sub} substeps")
         print(f"{'success':>8} {'distance [m]':>12} {'ticks':>6} {'runtime median [ms]':>19} {'p99 [ms]':>8}")
         print(f"{str(res['success']):>8} {res['distance_m']:12.3f} {res['ticks']:6d} "
               f"{res['ms_per_tick_median']:19.3f} {res['ms_per_tick_p99']:8.3f}")
+        if res["max_heat"] is not None:
+            print(f"servo overload state max {res['max_heat']:.2f} (trips at {SV.TRIP_LEVEL:g})")
         if fall_info:
             print(f"fall / stop: {fall_info}")
     return res
@@ -127,7 +141,8 @@ def compare_mjx(c: dict, extra_c=(), verbose=True) -> list:
             raise ValueError(f"stand-in plan differs from the default_gait scenario's in {f!r}: "
                              "the MJX comparison needs --steps 10")
     out, log, info = sim.simulate("default_gait", controller=c["kind"], noise="none", batch=1, log=True,
-                                  params=c["params"], model=robot.load_model(c["variant"]))
+                                  params=c["params"], model=robot.load_model(c["variant"], sole=c["sole"]),
+                                  servo=c["servo"])
     mjx_cob = np.asarray(log.cob[0], np.float64)
     n_mjx = int(info["n_ticks"])
     # MJX freezes a failed rollout; compare only the ticks both were alive (C stops at a fall)
@@ -144,7 +159,8 @@ def compare_mjx(c: dict, extra_c=(), verbose=True) -> list:
         dist = np.linalg.norm(d, axis=1)
         k_end = min(n_mjx, len(cc["x"])) - 1
         rows.append(dict(
-            controller=cc["kind"], variant=cc["variant"], c_timestep_s=cc["timestep"], c_success=bool(cc["success"]),
+            controller=cc["kind"], variant=cc["variant"], servo=cc["servo"], sole=cc["sole"],
+            c_timestep_s=cc["timestep"], c_success=bool(cc["success"]),
             mjx_success=bool(out.success[0]), mjx_failure=int(out.failure[0]), mjx_fall_time=float(out.fall_time[0]),
             c_distance_plan_end=float(cc["x"][k_end]), c_distance_final=float(cc["distance_m"]),
             mjx_distance=float(out.distance[0]), n_compared=n, n_plan_ticks_c=int(cc["n_plan_ticks"]),
@@ -156,8 +172,9 @@ def compare_mjx(c: dict, extra_c=(), verbose=True) -> list:
 
 def print_table(rows):
     print()
+    models = sorted({f"servo {r['servo']}, sole {r['sole']}" for r in rows})
     print("MuJoCo C stand-in (NumPy runtime, float64, 1 ms x 8 substeps) vs MJX jaxwalk.sim "
-          "(float32, 2 ms x 4 substeps); default_gait, noise none; CoB in the plan frame")
+          f"(float32, 2 ms x 4 substeps); default_gait, noise none; {'; '.join(models)}; CoB in the plan frame")
     print(f"{'controller':10} {'model':8} {'C dt[ms]':>8} {'C ok':>5} {'MJX ok':>6} {'C dist[m]':>9} {'C dist+50[m]':>12} "
           f"{'MJX dist[m]':>11} {'ticks':>5} {'|dCoB| t0[m]':>12} {'max|dCoB|[m]':>12} {'@tick':>5} "
           f"{'rms|dCoB|[m]':>12} {'max|dx|,|dy|,|dz| [m]':>22}")
@@ -180,6 +197,9 @@ def main() -> int:
     g.add_argument("--params", help="export (jaxwalk_params.yaml or an export directory)")
     g.add_argument("--defaults", choices=("robotis", "thesis_start", "both"), default="robotis")
     ap.add_argument("--variant", choices=("nominal", "johnny5"), default="nominal")
+    ap.add_argument("--servo", choices=("spring", "dynamixel", "dynamixel_soft"), default="spring",
+                    help="leg servo model of the stand-in and the MJX comparison (jaxwalk.sim.SimConfig.servo)")
+    ap.add_argument("--sole", choices=("rubber", "rigid"), default="rubber", help="foot sole of both")
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--no-mjx", action="store_true", help="skip the MJX comparison")
     args = ap.parse_args()
@@ -194,14 +214,14 @@ def main() -> int:
             paths.append(path)
     ok, rows = True, []
     for path in paths:
-        res = run(path, args.variant, args.steps)
+        res = run(path, args.variant, args.steps, servo=args.servo, sole=args.sole)
         ok &= res["success"]
         if args.no_mjx:
             print("MJX comparison: skipped (--no-mjx)")
         elif args.steps != 10:
             print("MJX comparison: skipped (needs --steps 10: the default_gait scenario)")
         else:
-            res2 = run(path, args.variant, args.steps, timestep=0.002)  # the MJX model's timestep
+            res2 = run(path, args.variant, args.steps, timestep=0.002, servo=args.servo, sole=args.sole)  # MJX's dt
             rows += compare_mjx(res, extra_c=[res2])
         sys.stdout.flush()
     if rows:
