@@ -2,7 +2,7 @@
 """Baseline success rates: the thesis scenarios under each controller with its default gains.
 
     python experiments/baseline.py [--batch 256] [--noise thesis] [--scenarios default_gait,stairs_up_5cm,plateau_5cm]
-                                   [--json FILE]
+                                   [--servo spring|dynamixel|dynamixel_soft] [--sole rubber|rigid] [--json FILE]
 
 Controllers: ``open_loop`` (no balance control), ``robotis`` (the robot's balance controller with
 the ROBOTIS OPC ``balance_param.yaml`` gains) and ``thesis`` (the thesis balance controller at
@@ -12,6 +12,7 @@ controller differs. One batch per
 controller mixes the scenarios (rollout i runs scenario i mod n) with per-rollout worlds from
 the noise spec. This is the baseline the tuning must beat. ``tipping[s]``: median
 ``Outcome.time_tipping`` of the successful rollouts (SSP time the support foot rolled on a sole edge).
+``--servo`` / ``--sole``: the leg servo and foot sole model of the rollouts (``jaxwalk.sim.simulate``).
 """
 
 from __future__ import annotations
@@ -39,6 +40,10 @@ def main(argv=None) -> int:
     ap.add_argument("--gait", default="thesis", choices=("robotis", "thesis", "auto"),
                     help="GPG for every controller (default thesis: the ROBOTIS GPG cannot plan bypass points, so "
                          "it refuses stairs; auto = the controller's own GPG)")
+    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"),
+                    help="leg servo model (jaxwalk.sim.SimConfig.servo)")
+    ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"), help="foot sole model")
+    ap.add_argument("--ticks", type=int, default=None, help="only the plans' first N 8 ms ticks (quick checks)")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     import jax
@@ -47,8 +52,9 @@ def main(argv=None) -> int:
 
     names = args.scenarios.split(",")
     dev = jax.devices()[0]
-    print(f"device {dev.platform}:{getattr(dev, 'device_kind', dev)}; noise {args.noise}; batch {args.batch} "
-          f"per controller over {len(names)} scenarios")
+    print(f"device {dev.platform}:{getattr(dev, 'device_kind', dev)}; servo {args.servo}; sole {args.sole}; "
+          f"noise {args.noise}; batch {args.batch} per controller over {len(names)} scenarios"
+          + ("" if args.ticks is None else f"; first {args.ticks} ticks of each plan"))
     hdr = f"{'controller':10} {'scenario':15} {'n':>5} {'success':>8} {'median margin[m]':>16} {'max impact[N]':>13} {'tipping[s]':>10} {'failures':>30}"
     print(hdr)
     print("-" * len(hdr))
@@ -56,7 +62,8 @@ def main(argv=None) -> int:
     for ctrl in args.controllers.split(","):
         t0 = time.perf_counter()
         out, _, info = sim.simulate(names, controller=ctrl, noise=args.noise, batch=args.batch, seed=args.seed,
-                                    gait_variant=None if args.gait == "auto" else args.gait)
+                                    gait_variant=None if args.gait == "auto" else args.gait, servo=args.servo,
+                                    sole=args.sole, n_ticks=args.ticks)
         wall = time.perf_counter() - t0
         scen = np.array(info["names"])
         for nm in names:
@@ -77,7 +84,8 @@ def main(argv=None) -> int:
                   f"{row['max_impact_N']:13.1f} {tip:>10} {json.dumps(fails):>30}", flush=True)
         print(f"  ({ctrl}: {wall:.1f} s wall including compilation)", flush=True)
     if args.json:
-        Path(args.json).write_text(json.dumps(dict(device=str(dev), noise=args.noise, rows=res), indent=2))
+        Path(args.json).write_text(json.dumps(dict(device=str(dev), noise=args.noise, servo=args.servo, sole=args.sole,
+                                                   ticks=args.ticks, rows=res), indent=2))
     return 0
 
 
