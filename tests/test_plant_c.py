@@ -18,7 +18,8 @@ def _errors(xp=np, seed=1):
     """Servo errors of a world (ModelErrors fields the servo uses), away from 1 / 0."""
     rng = np.random.default_rng(seed)
     return dict(kp_scale=xp.asarray(rng.uniform(0.8, 1.2, 12)), kv_scale=xp.asarray(rng.uniform(0.8, 1.2, 12)),
-                torque_scale=xp.asarray(rng.uniform(0.8, 1.1, 12)), joint_offset=xp.asarray(rng.uniform(-0.01, 0.01, 12)))
+                torque_scale=xp.asarray(rng.uniform(0.8, 1.1, 12)),
+                joint_offset=xp.asarray(rng.uniform(-0.01, 0.01, 12)))
 
 
 @pytest.mark.parametrize("variant", list(SV.VARIANTS))
