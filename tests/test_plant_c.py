@@ -43,6 +43,7 @@ def test_dynamixel_model_equals_sim(variant):
     for k, v in mx_fields.items():
         np.testing.assert_array_equal(getattr(model, k), v, err_msg=k)
     assert not np.array_equal(sp_c.kpp, SV.default_servo(variant=variant).kpp)  # the errors did act
+    assert plant_c.SERVOS == sim.SERVOS and plant_c.DT == sim.DT
 
 
 def test_dynamixel_plant_matches_the_mjx_rollout():
