@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from jaxwalk.metrics import FAILURE_NAMES  # noqa: E402
@@ -40,7 +42,7 @@ def main(argv=None) -> int:
     ap.add_argument("--gait", default="thesis", choices=("robotis", "thesis", "auto"),
                     help="GPG for every controller (default thesis: the ROBOTIS GPG cannot plan bypass points, so "
                          "it refuses stairs; auto = the controller's own GPG)")
-    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"),
+    ap.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVO_MODELS,
                     help="leg servo model (jaxwalk.sim.SimConfig.servo)")
     ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"), help="foot sole model")
     ap.add_argument("--ticks", type=int, default=None, help="only the plans' first N 8 ms ticks (quick checks)")

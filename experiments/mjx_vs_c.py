@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
@@ -94,7 +96,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenarios", default="default_gait,stairs_up_5cm")
     ap.add_argument("--controller", default="open_loop", choices=("open_loop", "robotis", "thesis"))
-    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_soft"),
+    ap.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVO_MODELS,
                     help="leg servo model of both engines (jaxwalk.sim.SimConfig.servo)")
     ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"), help="foot sole of both engines")
     ap.add_argument("--startup", type=float, default=2.0, help="s of start-up before the plan (both engines)")

@@ -43,6 +43,8 @@ import time
 
 import numpy as np
 
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS  # noqa: E402
+
 
 def roll_pitch(quat):
     w, x, y, z = quat
@@ -197,7 +199,7 @@ def main() -> int:
     g.add_argument("--params", help="export (jaxwalk_params.yaml or an export directory)")
     g.add_argument("--defaults", choices=("robotis", "thesis_start", "both"), default="robotis")
     ap.add_argument("--variant", choices=("nominal", "johnny5"), default="nominal")
-    ap.add_argument("--servo", choices=("spring", "dynamixel", "dynamixel_soft"), default="spring",
+    ap.add_argument("--servo", choices=SERVO_MODELS, default=DEFAULT_SERVO,
                     help="leg servo model of the stand-in and the MJX comparison (jaxwalk.sim.SimConfig.servo)")
     ap.add_argument("--sole", choices=("rubber", "rigid"), default="rubber", help="foot sole of both")
     ap.add_argument("--steps", type=int, default=10)

@@ -38,7 +38,7 @@ from jaxwalk import robot
 from jaxwalk import servo as SV
 
 DT = 0.008  # s, control tick (jaxwalk.sim.DT)
-SERVOS = ("spring",) + tuple(SV.VARIANTS)  # jaxwalk.sim.SERVOS
+SERVOS = SV.SERVO_MODELS  # jaxwalk.sim.SERVOS
 
 
 def check_servo(servo: str) -> str:

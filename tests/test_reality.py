@@ -38,3 +38,16 @@ def test_threshold_logic_on_known_outcomes():
 def test_cli_refuses_an_unknown_model(capsys):
     assert main(["reality", "--model", "ideal"]) == 2
     assert "unknown model 'ideal'" in capsys.readouterr().err
+
+
+def test_opc_gains_stand_still_on_the_default_model():
+    """Check (b)'s stand half on the default servo and sole (the one reality check under a minute on
+    CPU): the ROBOTIS OPC gains stand 10 s without chatter, torque saturation or failure."""
+    from jaxwalk import gait, servo, sim
+
+    model, mx = sim._model("johnny5", "rubber")
+    out, log = reality._batch([("stand_opc", gait.stand(10.0), reality._gains()["opc"])], "robotis",
+                              sim.controller_gait("robotis"), servo.DEFAULT_SERVO, model, mx)
+    res = {"stand_opc": (reality._row(out, 0), reality._row(log, 0))}
+    fz_std, t_lim, _, ok = reality._still(res, "stand_opc")
+    assert ok and fz_std < reality.STILL_FZ_STD and t_lim < reality.STILL_TORQUE_TIME, (fz_std, t_lim, ok)
