@@ -49,3 +49,10 @@ def test_preview_run_tracks_a_constant_zmp():
     np.testing.assert_allclose(x[:, :, 0], p_ref[:200], atol=1e-4)
     np.testing.assert_allclose(zmp, p_ref[:200], atol=1e-3)
     assert np.max(np.abs(x[:, :, 2])) < 0.05 and np.max(np.abs(x[-50:, :, 2])) < 1e-4  # a transient that dies out
+
+
+def test_numpy_generate_equals_jax_with_the_stair_options():
+    """The stair options (lean profiles, CoB drop, the reach check) run the same under JAX."""
+    cfg = GaitConfig(variant="thesis", stair_lean=0.1, stair_lead_lean=-0.2, stair_cob_drop=0.03, check_reach=True)
+    ref = _compare(stairs(rise=0.05, n_steps=2), cfg)
+    assert np.max(np.abs(ref.cob_rpy[:, 1])) > 0.05

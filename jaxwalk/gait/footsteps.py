@@ -563,48 +563,98 @@ def level_profile(levels, tread):
 
 
 def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, start_end_time, cob_height, first_foot,
-             margin_x, margin_z, n_bypass, validate, use_bypass=True):
+             margin_x, margin_z, n_bypass, validate, use_bypass=True, extra_step=0.0, extra_step_height=0.03,
+             extra_step_time=None):
     """Both feet on every level ("step-to" gait): level k at x = k tread, z = levels[k].
 
     Bypass points (Sec. 3.4.2, Fig. 3.13): stepping up, the toe must be above the upper level before
-    reaching the edge and the heel until it has passed it; stepping down, the heel until it has passed it.
+    reaching the edge and the heel until it has passed it; stepping down, the heel until it has passed it
+    (``margin_x``, ``margin_z``: the clearance to the edge).
+
+    Options beyond the thesis' GPG (its proposals, Sec. 7.4; the defaults build the thesis' plan):
+
+    * ``extra_step`` [m] (or ``"auto"``, :func:`jaxwalk.gait.stair_options.auto_extra_step`): the
+      additional small step on each tread. The level-changing swings land ``extra_step / 2`` behind
+      the tread centre and travel ``tread - extra_step``; then each foot makes a flat step of
+      ``extra_step`` (lift ``extra_step_height``, duration ``extra_step_time``, default
+      ``step_time``) to ``extra_step / 2`` ahead of it, first on the start floor. The sole must fit
+      on the tread at both places (``ValueError`` otherwise).
+    * ``swing_height="edge"``: each swing's dZ_min (3.13b) from the stair edge it passes, the higher
+      level plus ``margin_z`` above the start (stepping up ``rise + margin_z``, down ``margin_z``),
+      instead of one height for all.
     """
     _arg("tread", tread, "m", lo=FOOT_FRONT + FOOT_BACK, lo_open=True, why="the sole length")
     _arg("margin_x", margin_x, "m", lo=0.0)
     _arg("margin_z", margin_z, "m", lo=0.0)
-    _check_timing(step_time, dsp_ratio, swing_height, body_z_swap, start_end_time, cob_height, validate)
-    b = _Builder(start_end_time, cob_height, dsp_ratio, swing_height, body_z_swap)
+    edge_height = isinstance(swing_height, str)
+    if edge_height and swing_height != "edge":
+        raise ValueError(f"swing_height={swing_height!r} must be a height in m or 'edge'")
+    _check_timing(step_time, dsp_ratio, 0.1 if edge_height else swing_height, body_z_swap, start_end_time, cob_height,
+                  validate)
+    if isinstance(extra_step, str):
+        if extra_step != "auto":
+            raise ValueError(f"extra_step={extra_step!r} must be a length in m or 'auto'")
+        from jaxwalk.gait.stair_options import auto_extra_step
+
+        extra_step = auto_extra_step(tread, margin_x=margin_x)
+    room = tread - (FOOT_FRONT + FOOT_BACK) - 2.0 * margin_x
+    _arg("extra_step", extra_step, "m", lo=0.0, hi=round(max(room, 0.0), 12),
+         why="the sole (0.22 m) and margin_x on each side must fit on the tread at +-extra_step/2")
+    _arg("extra_step_height", extra_step_height, "m", lo=0.0)
+    t_small = step_time if extra_step_time is None else extra_step_time
+    if extra_step_time is not None and not isinstance(extra_step_time, str):
+        _arg("extra_step_time", extra_step_time, "s", lo=PlanLimits().min_step_time if validate else 0.0)
+    e = float(extra_step)
+    b = _Builder(start_end_time, cob_height, dsp_ratio, 0.1 if edge_height else swing_height, body_z_swap)
     first, other = _sides(first_foot)
+
+    def shuffle(k):
+        for side in (first, other):
+            b.swing(side, _pose(k * tread + e / 2, -HALF_HIP if side == "right" else HALF_HIP, levels[k]), t_small,
+                    swing_height=extra_step_height)
+
+    if e > 0 and len(levels) > 1:
+        shuffle(0)
     for k in range(1, len(levels)):
-        x_prev, z_prev, x, z = (k - 1) * tread, levels[k - 1], k * tread, levels[k]
+        z_prev, z = levels[k - 1], levels[k]
+        x_start = (k - 1) * tread + (e / 2 if e > 0 else 0.0)
+        x = k * tread - e / 2
+        length = tread if e == 0 else x - x_start
         edge = (k - 0.5) * tread
         pts = []
         if use_bypass and z > z_prev + 1e-9:
-            pts = [(edge - FOOT_FRONT - margin_x - x_prev, z + margin_z), (edge + FOOT_BACK + margin_x - x_prev, z + margin_z)]
+            pts = [(edge - FOOT_FRONT - margin_x - x_start, z + margin_z), (edge + FOOT_BACK + margin_x - x_start, z + margin_z)]
         elif use_bypass and z < z_prev - 1e-9:
-            pts = [(edge + FOOT_BACK + margin_x - x_prev, z_prev + margin_z)]
-        pts = [(min(max(d, 0.0), tread), zz) for d, zz in pts]
+            pts = [(edge + FOOT_BACK + margin_x - x_start, z_prev + margin_z)]
+        pts = [(min(max(d, 0.0), length), zz) for d, zz in pts]
+        over = {"swing_height": max(z, z_prev) + margin_z - z_prev} if edge_height else {}
         for side in (first, other):
-            b.swing(side, _pose(x, -HALF_HIP if side == "right" else HALF_HIP, z), step_time, bypass=pts)
+            b.swing(side, _pose(x, -HALF_HIP if side == "right" else HALF_HIP, z), step_time, bypass=pts, **over)
+        if e > 0 and k < len(levels) - 1:
+            shuffle(k)
     plan = b.build(n_bypass)
     return validate_plan(plan) if validate else plan
 
 
 def stairs(rise=0.05, tread=0.25, n_steps=3, up=True, step_time=1.0, dsp_ratio=0.2, swing_height=0.1,
            body_z_swap=0.01, start_end_time=START_END_TIME, cob_height=INITIAL_COB_HEIGHT, first_foot="right",
-           margin_x=0.01, margin_z=0.02, n_bypass=2, bypass=True, validate=True) -> FootstepPlan:
+           margin_x=0.01, margin_z=0.02, n_bypass=2, bypass=True, validate=True, extra_step=0.0, extra_step_height=0.03,
+           extra_step_time=None) -> FootstepPlan:
     """``n_steps`` stairs of ``rise`` [m] and ``tread`` [m], up or down, both feet on every stair.
 
     Stair k (1..n_steps) spans x in [(k - 1/2) tread, (k + 1/2) tread] at height +-k rise (the last
     continues as a landing), see :func:`level_profile`. 2 n_steps swing steps with bypass points at
-    the stair edges; duration ``2 start_end_time + 2 n_steps step_time``.
+    the stair edges; duration ``2 start_end_time + 2 n_steps step_time``. ``extra_step``,
+    ``swing_height="edge"``: see :func:`_step_to` (thesis 7.4 proposals; off by default). CoB lean
+    and lowering on stairs are generator options (``GaitConfig.stair_lean``, ``stair_cob_drop``).
     """
     _arg("rise", rise, "m", lo=0.0, why="use up=False to go down")
     n_steps = _arg("n_steps", n_steps, lo=0, integer=True)
     sgn = 1.0 if up else -1.0
     levels = [sgn * k * rise for k in range(n_steps + 1)]
     return _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, start_end_time, cob_height,
-                    first_foot, margin_x, margin_z, n_bypass, validate, bypass)
+                    first_foot, margin_x, margin_z, n_bypass, validate, bypass, extra_step, extra_step_height,
+                    extra_step_time)
 
 
 def plateau(height=0.05, n_on=2, tread=0.25, step_time=1.0, dsp_ratio=0.2, swing_height=0.1, body_z_swap=0.01,

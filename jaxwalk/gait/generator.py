@@ -18,6 +18,10 @@ Variants (``GaitConfig.variant``):
   (Sec. 6.3.3), Kajita weighting, improved swing trajectory (Sec. 3.4.2) with bypass points,
   Virtual Slopes switched at mid-stance (Sec. 3.5.2), swap motion kept (Sec. 6.2.1).
 
+Stair options (thesis 7.4, 8.2; off by default): ``stair_lean`` / ``stair_lead_lean`` (upper-body
+pitch feed-forward) and ``stair_cob_drop`` (lower CoB on the Virtual Slope while the feet are on
+different levels), :mod:`jaxwalk.gait.stair_options`.
+
 Each block can be switched on its own (``zmp_reference``, ``swing``, ``vertical``). Frames: all
 poses in S_global; :func:`to_robot_frame` gives S_robot (Sec. 6.2.1).
 """
@@ -29,9 +33,11 @@ from typing import Optional, Tuple
 
 from jaxwalk.gait import swing as sw
 from jaxwalk.gait.footsteps import FootstepPlan, check_plan, plan_ticks, step_timing, swing_inputs, PlanLimits
+from jaxwalk.gait.stair_options import apply_cob_drop, lean_profile
 from jaxwalk.gait.virtual_slope import body_height, body_swap, virtual_slope_height
 from jaxwalk.gait.zmp_preview import preview_gains, preview_scan
 from jaxwalk.gait.zmp_reference import linear_dsp_zmp_ref, robotis_zmp_ref, step_index, zmp_waypoints
+from jaxwalk.kinematics import legs_ik, within_limits
 from jaxwalk.types import STANDING, RIGHT_SWING, GaitReference
 
 
@@ -63,6 +69,16 @@ class GaitConfig:
     robot_frame: str = "thesis"  # S_robot origin: "thesis" (6.2.1) | "robotis" (at the CoB with swap)
     swing_cfg: sw.SwingConfig = sw.SwingConfig()
     limits: PlanLimits = PlanLimits()
+    # stairs (thesis 7.4 / 8.2 proposals, beyond its GPG; 0 = off; jaxwalk.gait.stair_options, whose
+    # SEARCH_BOUNDS give a search's ranges). Levels differ when their heights differ by > stair_min_rise.
+    stair_lean: float = 0.0  # rad, CoB pitch 0 -> lean -> 0 over each upper-support step, + = forward
+    stair_lead_lean: float = 0.0  # rad, the same over each lower-support step (< 0: back, frees the lead hip)
+    stair_cob_drop: float = 0.0  # m, CoB height target lowered at the end of each step leaving the feet split
+    stair_min_rise: float = 0.01  # m
+    # infeasible also where the reference's leg IK is unreachable or leaves the URDF joint limits at any
+    # tick (off: today's check_plan + swing checks only). jaxwalk.gait.feasibility checks the same on the
+    # host, plus the torques.
+    check_reach: bool = False
 
     def resolved(self) -> "GaitConfig":
         if self.variant not in ("robotis", "thesis"):
@@ -80,6 +96,15 @@ class GaitConfig:
         if cfg.zmp_reference == "thesis":
             raise ValueError("zmp_reference='thesis' was renamed 'linear_dsp' (the thesis GPG keeps the ROBOTIS "
                              "piecewise-constant reference, which both variants use by default)")
+        tilt = cfg.limits.max_abs_tilt
+        for name in ("stair_lean", "stair_lead_lean"):
+            if not abs(getattr(cfg, name)) <= tilt:
+                raise ValueError(f"{name}={getattr(cfg, name)!r} rad: |lean| must be <= {tilt:.4f} rad "
+                                 "(PlanLimits.max_abs_tilt)")
+        if not 0.0 <= cfg.stair_cob_drop <= 0.3:
+            raise ValueError(f"stair_cob_drop={cfg.stair_cob_drop!r} m must be in [0, 0.3] m")
+        if not cfg.stair_min_rise > 0:
+            raise ValueError(f"stair_min_rise={cfg.stair_min_rise!r} m must be > 0")
         for name, allowed in (("zmp_reference", ("robotis", "linear_dsp")), ("swing", ("robotis", "improved")),
                               ("vertical", ("constant", "virtual_slope")), ("robot_frame", ("thesis", "robotis"))):
             if getattr(cfg, name) not in allowed:
@@ -126,6 +151,8 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
     if n_ticks is None:
         n_ticks = plan_ticks(plan, cfg.dt)
     plan = FootstepPlan(*(xp.asarray(a) for a in plan))
+    if cfg.stair_cob_drop:  # static: off keeps the plan untouched
+        plan = apply_cob_drop(plan, cfg.stair_cob_drop, cfg.stair_min_rise)
     fdt = xp.result_type(float)
     plan = plan._replace(t_end=plan.t_end.astype(fdt), moving_foot=plan.moving_foot.astype(xp.int32),
                          bypass_valid=plan.bypass_valid.astype(bool), rf=plan.rf.astype(fdt), lf=plan.lf.astype(fdt))
@@ -178,6 +205,10 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
     # ---------------------------------------------------------------- CoB orientation (Sec. 3.5.3)
     cob_rpy_prev = xp.concatenate([plan.cob_rpy[:1], plan.cob_rpy[:-1]], axis=0)
     cob_rpy = _quintic_pose(t, g(tim.t_start), g(tim.t_end), g(cob_rpy_prev), g(plan.cob_rpy), xp)
+    if cfg.stair_lean or cfg.stair_lead_lean:  # upper-body lean on stairs (thesis 7.4)
+        lean = lean_profile(t, g(tim.t_start), g(tim.t_end), j, plan, cfg.stair_lean, cfg.stair_lead_lean,
+                            cfg.stair_min_rise)
+        cob_rpy = xp.concatenate([cob_rpy[:, :1], cob_rpy[:, 1:2] + lean[:, None], cob_rpy[:, 2:]], axis=-1)
     yaw = cob_rpy[:, 2]
     c, s = xp.cos(yaw), xp.sin(yaw)
     ox, oy = cfg.cob_offset
@@ -202,6 +233,10 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
         edge = xp.zeros_like(cob_z[:1])
         zdd = xp.concatenate([edge, (cob_z[2:] - 2 * cob_z[1:-1] + cob_z[:-2]) / cfg.dt**2, edge])
     com_acc = xp.concatenate([com_acc_xy, zdd[:, None]], axis=-1)
+
+    if cfg.check_reach:
+        q_ik, ok_ik = legs_ik(rf[:, :3], rf[:, 3:], lf[:, :3], lf[:, 3:], cob_pos, cob_rpy)
+        infeasible = infeasible | ~xp.all(ok_ik) | ~xp.all(within_limits(q_ik))
 
     if cfg.robot_frame == "thesis":
         robot_pos = xp.concatenate([0.5 * (rf[:, :2] + lf[:, :2]), cob_z0[:, None]], axis=-1)
