@@ -26,6 +26,10 @@ class ScenarioDef(NamedTuple):
     terrain: Callable[[], "T.TerrainParams"]
     z0: float = 0.0  # m, height of the start stance above the floor
     pushes: tuple = ()  # ((t [s], duration [s], (Fx, Fy, Fz) [N]), ...) on the pelvis
+    # open-loop verdict of jaxwalk.gait.feasibility.check_torques on the plan with GaitConfig() (thesis
+    # GPG, nominal 48.5 kg model): "" = feasible, else its refusal. Checked by tests/test_gait_feasibility.py.
+    # Not a closed-loop result: the simulator runs the plan either way (FAIL_INFEASIBLE covers check_plan).
+    feasibility: str = ""
 
 
 def _flat():
@@ -38,6 +42,10 @@ def _stairs_down(rise, n, tread=0.25):
     top = 1.5
     return T.terrain_params("stairs", rise=rise, tread=tread, n_steps=n, descend=1,
                             start_x=tread / 2 - top - (n - 1) * tread, top_length=top)
+
+
+def _stairs_up(rise, n, tread=0.25):
+    return T.terrain_params("stairs", rise=rise, tread=tread, n_steps=n, start_x=tread / 2, top_length=1.0)
 
 
 def _shift_plan(plan, dz):
@@ -90,6 +98,26 @@ def _walk_push(force: float) -> ScenarioDef:
                        _flat, pushes=((4.1, 0.2, (force, 0.0, 0.0)), (7.1, 0.2, (0.0, force, 0.0))))
 
 
+# Open-loop verdicts of jaxwalk.gait.feasibility.check_torques (GaitConfig(), johnny5): ScenarioDef.feasibility
+# (tests/test_gait_feasibility.py keeps them true). Refreshed by hand when the model or the GPG changes.
+OPEN_LOOP = {
+    "stairs_up_10cm": ("step 2 (right support, t 2.7 s): "
+        "the left foot is out of the leg's reach (hip-to-ankle 0.610 m > 0.600 m)"),
+    "stairs_up_15cm": ("step 1 (left support, t 2.2 s): "
+        "r_leg_hip_p at 1.54 rad leaves its URDF limit 1.2566 rad"),
+    "stairs_down_10cm": ("step 1 (left support, t 2.3 s): "
+        "the right foot is out of the leg's reach (hip-to-ankle 0.615 m > 0.600 m)"),
+    "stairs_down_15cm": ("step 1 (left support, t 2.3 s): "
+        "the right foot is out of the leg's reach (hip-to-ankle 0.604 m > 0.600 m)"),
+    "stairs_up_15cm_3": ("step 1 (left support, t 2.2 s): "
+        "r_leg_hip_p at 1.54 rad leaves its URDF limit 1.2566 rad"),
+    "stairs_human_up": ("step 2 (right support, t 3.6 s): "
+        "r_leg_kn_p needs 113.7 N m > peak 107.3 N m"),
+    "stairs_human_down": ("step 3 (left support, t 4.3 s): "
+        "the right foot is out of the leg's reach (hip-to-ankle 0.618 m > 0.600 m)"),
+}
+
+
 SCENARIOS = {s.name: s for s in (
     ScenarioDef("stand", "stand 6 s in the initial pose", lambda: gait.stand(6.0), _flat),
     ScenarioDef("stand_push", "stand 8 s, pushed 40 N forward (t = 2 s) and 40 N sideways (t = 5 s) for 0.2 s "
@@ -111,10 +139,38 @@ SCENARIOS = {s.name: s for s in (
                 lambda: _stairs_down(0.05, 3), z0=0.15),
     ScenarioDef("stairs_up_10cm", "3 stairs up, 10 cm rise, 25 cm tread (thesis 7.4)",
                 lambda: gait.stairs(rise=0.10, tread=0.25, n_steps=3),
-                lambda: T.terrain_params("stairs", rise=0.10, tread=0.25, n_steps=3, start_x=0.125, top_length=1.0)),
+                lambda: T.terrain_params("stairs", rise=0.10, tread=0.25, n_steps=3, start_x=0.125, top_length=1.0),
+                feasibility=OPEN_LOOP["stairs_up_10cm"]),
     ScenarioDef("stairs_up_15cm", "2 stairs up, 15 cm rise, 25 cm tread, CoB lowered to 0.58 m (thesis 7.4)",
                 lambda: gait.stairs(rise=0.15, tread=0.25, n_steps=2, cob_height=0.58),
-                lambda: T.terrain_params("stairs", rise=0.15, tread=0.25, n_steps=2, start_x=0.125, top_length=1.0)),
+                lambda: T.terrain_params("stairs", rise=0.15, tread=0.25, n_steps=2, start_x=0.125, top_length=1.0),
+                feasibility=OPEN_LOOP["stairs_up_15cm"]),
+    # issue 22 item 2: down 10 / 15 cm, three 15 cm stairs, human stairs (17 x 28 cm, thesis 7.4 footnote).
+    # The 15 cm and human plans lower the CoB to 0.58 m as stairs_up_15cm does (at 0.63 m the step-end
+    # check refuses them: the trailing leg is out of reach); the human ones add the thesis' 3 cm step
+    # on each tread (extra_step="auto": every climb stays at 25 cm).
+    ScenarioDef("stairs_down_10cm", "3 stairs down, 10 cm rise, 25 cm tread",
+                lambda: _shift_plan(gait.stairs(rise=0.10, tread=0.25, n_steps=3, up=False), 0.30),
+                lambda: _stairs_down(0.10, 3), z0=0.30,
+                feasibility=OPEN_LOOP["stairs_down_10cm"]),
+    ScenarioDef("stairs_down_15cm", "2 stairs down, 15 cm rise, 25 cm tread, CoB lowered to 0.58 m",
+                lambda: _shift_plan(gait.stairs(rise=0.15, tread=0.25, n_steps=2, up=False, cob_height=0.58), 0.30),
+                lambda: _stairs_down(0.15, 2), z0=0.30,
+                feasibility=OPEN_LOOP["stairs_down_15cm"]),
+    ScenarioDef("stairs_up_15cm_3", "3 stairs up, 15 cm rise, 25 cm tread, CoB lowered to 0.58 m",
+                lambda: gait.stairs(rise=0.15, tread=0.25, n_steps=3, cob_height=0.58), lambda: _stairs_up(0.15, 3),
+                feasibility=OPEN_LOOP["stairs_up_15cm_3"]),
+    ScenarioDef("stairs_human_up", "3 human stairs up, 17 cm rise, 28 cm tread, CoB 0.58 m, an extra 3 cm step "
+                "on each tread (thesis 7.4)",
+                lambda: gait.stairs(rise=0.17, tread=0.28, n_steps=3, cob_height=0.58, extra_step="auto"),
+                lambda: _stairs_up(0.17, 3, 0.28),
+                feasibility=OPEN_LOOP["stairs_human_up"]),
+    ScenarioDef("stairs_human_down", "3 human stairs down, 17 cm rise, 28 cm tread, CoB 0.58 m, an extra 3 cm "
+                "step on each tread",
+                lambda: _shift_plan(gait.stairs(rise=0.17, tread=0.28, n_steps=3, up=False, cob_height=0.58,
+                                                extra_step="auto"), 0.51),
+                lambda: _stairs_down(0.17, 3, 0.28), z0=0.51,
+                feasibility=OPEN_LOOP["stairs_human_down"]),
     ScenarioDef("plateau_5cm", "onto a 5 cm plateau and down again (thesis Fig. 7.3)",
                 lambda: gait.plateau(height=0.05, n_on=2, tread=0.25),
                 lambda: T.terrain_params("plateau", rise=0.05, tread=0.25, start_x=0.125, top_length=0.5)),

@@ -88,3 +88,33 @@ def test_unreachable_and_joint_limit_refusals_name_step_and_leg(model):
     with pytest.raises(F.InfeasiblePlan, match=r"^step 1 \(left support, t [\d.]+ s\): r_leg_hip_p at 1\.\d\d rad "
                        r"leaves its URDF limit 1\.2566 rad$"):
         F.check_torques(SC.get("stairs_up_15cm").plan(), model=model)
+
+
+def test_scenario_feasibility_notes_are_what_the_tool_says(model):
+    """Each stairs scenario's ``feasibility`` note names the step, support and joint (or foot) of the
+    tool's refusal; "" where the plan passes."""
+    for name, s in SC.SCENARIOS.items():
+        if not name.startswith(("stairs", "plateau")):
+            continue
+        try:
+            F.check_torques(s.plan(), model=model)
+            verdict = ""
+        except F.InfeasiblePlan as e:
+            verdict = str(e)
+        head = (lambda v: re.sub(r"t [\d.]+ s|[\d.]+ (N m|rad|m)", "#", v))
+        assert head(s.feasibility) == head(verdict), (name, s.feasibility, verdict)
+
+
+def test_scenario_plans_put_every_sole_on_its_tread():
+    """The stairs scenarios' footholds lie fully on the planned terrain (sole front, centre and back at
+    the foot's height): no sole overhangs an edge, also with the extra small steps of the human stairs."""
+    from jaxwalk import terrain as T
+
+    for name, s in SC.SCENARIOS.items():
+        if not name.startswith("stairs"):
+            continue
+        ter, plan = T.make_terrain(s.terrain()), s.plan()
+        for f, off in ((plan.rf, -T.SOLE_LATERAL_OFFSET), (plan.lf, T.SOLE_LATERAL_OFFSET)):
+            for x, y, z in np.asarray(f)[:, :3]:
+                for dx in (-0.105, 0.0, 0.105):
+                    assert abs(float(T.height_at(ter, x + dx, y + off)) - z) < 1e-6, (name, x, dx, z)
