@@ -18,6 +18,8 @@ import json
 import time
 from pathlib import Path
 
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
+
 SCENARIOS = ("walk_push_40N", "walk_push_80N", "walk_push_120N", "boards_2cm", "slope_5deg")
 PRESETS = {"OPC (preset robotis)": "robotis", "E.7 (preset thor_mang)": "thor_mang", "zero gains": "zero"}
 
@@ -25,7 +27,7 @@ PRESETS = {"OPC (preset robotis)": "robotis", "E.7 (preset thor_mang)": "thor_ma
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rollouts", type=int, default=16, help="worlds per scenario (default 16)")
-    ap.add_argument("--servo", default="spring", choices=("spring", "dynamixel", "dynamixel_mid", "dynamixel_soft"))
+    ap.add_argument("--servo", default=DEFAULT_SERVO, choices=SERVO_MODELS)
     ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"))
     ap.add_argument("--tuned", action="append", default=[], metavar="NAME=EXPORT_DIR",
                     help="a tuned gain set: jaxwalk.export directory (repeatable)")

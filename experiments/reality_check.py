@@ -17,7 +17,7 @@ from pathlib import Path
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--models", default="spring,dynamixel")
+    ap.add_argument("--models", default="spring,dynamixel_mid+sole")
     ap.add_argument("--json", metavar="FILE")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "reality_check.txt"))
     args = ap.parse_args(argv)

@@ -455,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clear", action="store_true", help="delete the cache folder")
     p.set_defaults(func=_cmd_cache)
     p = sub.add_parser("reality", help="the reality checks: what the thesis saw the real robot do, on a model variant")
-    p.add_argument("--model", default="spring", help="model(s), comma-separated: servo[+sole], e.g. spring (the old "
+    p.add_argument("--model", default="spring,dynamixel_mid+sole", help="model(s), comma-separated: servo[+sole], e.g. spring (the old "
                    "model: ideal springs, rigid sole), dynamixel_soft+sole (jaxwalk.reality.MODELS)")
     p.add_argument("--json", metavar="OUT")
     p.set_defaults(func=_cmd_reality)

@@ -103,7 +103,7 @@ VARIANTS = {"dynamixel": (1.0, 1.0, 1.0), "dynamixel_mid": (0.7, 0.7, 0.7), "dyn
 SERVO_MODELS = ("spring", *VARIANTS)  # what SimConfig.servo, jobs and the CLI accept
 # the default leg servo of every rollout, job and CLI command (README "reality checks": the variant that
 # passes the most checks). Gradients stay on "spring" (the encoder's rounding has no derivative).
-DEFAULT_SERVO = "spring"
+DEFAULT_SERVO = "dynamixel_mid"
 
 
 def _per_joint(d) -> np.ndarray:

@@ -162,7 +162,7 @@ description = "str"                # optional
 controller = "robotis" | "thesis"
 preset = "robotis" | "ppc" | "thor_mang" | "thesis_start" | "zero"   # source of the un-searched leaves
 robot = "johnny5" | "nominal"      # MJCF variant (default johnny5)
-servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo model (default spring; jaxwalk.servo)
+servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo (default dynamixel_mid; gradient jobs spring)
 sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
 seed = int >= 0                    # every generation's key = fold_in(fold_in(key(seed), 0), generation)
 dtype = "float32" | "float64"      # dtype of the Params handed to the evaluator
