@@ -154,9 +154,14 @@ args = sim.shard((pb, scen, keys), 4)
 spec = args[1].z0.sharding.spec
 a, _ = jax.device_get(fn(*args))
 b, _ = jax.device_get(jax.jit(jax.vmap(lambda p, s, k: sim.rollout(p, s, k, cfg, mx)))(pb, scen, keys))
+# tick counters of a threshold (time above the continuous rating, at the limit, tipping) may differ by one
+# tick: XLA compiles the sharded program differently, and a torque within float rounding of the rating
+# falls on either side (measured: 0.872 vs 0.880 s, every continuous field within 1e-7)
+COUNTERS = ("time_over_continuous", "time_at_torque_limit", "time_tipping")
+d = {n: float(np.max(np.abs(np.asarray(x, float) - np.asarray(y, float)))) for n, x, y in zip(a._fields, a, b)
+     if np.all(np.isfinite(np.asarray(x, float)))}
 print(json.dumps(dict(spec=str(spec), n_dev=len(args[1].z0.sharding.device_set),
-    diff=max(float(np.max(np.abs(np.asarray(x, float) - np.asarray(y, float)))) for x, y in zip(a, b)
-             if np.all(np.isfinite(np.asarray(x, float)))))))
+    diff=max(v for n, v in d.items() if n not in COUNTERS), ticks=max(d[n] for n in COUNTERS) / sim.DT)))
 """
 
 
@@ -168,6 +173,7 @@ def test_sharded_equals_unsharded():
     rec = json.loads(res.stdout.strip().splitlines()[-1])
     assert rec["n_dev"] == 4 and "batch" in rec["spec"]
     assert rec["diff"] < 1e-5
+    assert rec["ticks"] <= 1.0 + 1e-4  # threshold counters: at most one 8 ms tick apart (SHARD_SCRIPT)
 
 
 def test_contact_pair_budget_covers_every_scenario():
