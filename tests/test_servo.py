@@ -189,8 +189,11 @@ def test_job_servo_key_selects_the_model_and_keeps_old_fingerprints():
     base = open("tuning/jobs/quickstart.toml").read()
     a = J.loads(base)
     b = J.loads('servo = "dynamixel"\n' + base)
-    assert a.servo == "spring" and b.servo == "dynamixel"
-    assert "servo" not in a.to_dict() and a.fingerprint() != b.fingerprint()  # spring: old fingerprints hold
+    s = J.loads('servo = "spring"\n' + base)
+    assert a.servo == SV.DEFAULT_SERVO == "dynamixel_mid" and b.servo == "dynamixel" and s.servo == "spring"
+    # a spring job keeps the fingerprint it had before the key existed; a job without the key now runs on
+    # the new default, so it does not resume a checkpoint made on the spring
+    assert "servo" not in s.to_dict() and s.fingerprint() != a.fingerprint() != b.fingerprint()
     with pytest.raises(J.JobError, match="servo"):
         J.loads('servo = "ideal"\n' + base)
     seen = {}
@@ -210,7 +213,7 @@ def test_gradient_jobs_refuse_the_quantised_servo():
 
     base = open("tuning/jobs/quickstart.toml").read()
     j = J.loads(base)
-    assert j.servo == "spring"
+    assert j.servo == SV.DEFAULT_SERVO
     txt = 'servo = "dynamixel"\n' + base
     import re
 
@@ -219,3 +222,4 @@ def test_gradient_jobs_refuse_the_quantised_servo():
         pytest.skip("quickstart.toml has no [optimizer] kind line to switch")
     with pytest.raises(J.JobError, match="gradients need servo"):
         J.loads(txt)
+    assert J.loads(txt.replace('servo = "dynamixel"\n', "")).servo == "spring"  # gradient jobs default to the spring
