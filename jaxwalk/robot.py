@@ -135,10 +135,13 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
 
 
 def put_model(model):
-    """``mjx.put_model`` of a MuJoCo model (imports JAX/MJX lazily)."""
+    """``mjx.put_model`` of a MuJoCo model on this process's first device (imports JAX/MJX lazily).
+    MJX's default, ``jax.devices()[0]``, is process 0's device under ``jax.distributed``: another
+    process could not use a model there."""
+    import jax
     from mujoco import mjx
 
-    return mjx.put_model(model)
+    return mjx.put_model(model, device=jax.local_devices()[0])
 
 
 def mass_above_ft(model) -> float:

@@ -18,7 +18,8 @@ failed and **frozen** (its state stops changing, its metrics stop accumulating),
 poisons its neighbours in the batch or the optimiser.
 
 Batching: :func:`simulate` vmaps over any mix of gains, scenarios and noise seeds and shards the
-batch across all local devices (``jax.sharding``, 1-D mesh ``"batch"``).
+batch across all devices (``jax.sharding``, 1-D mesh ``"batch"``): the local ones, or with
+``jax.distributed`` every process's (:mod:`jaxwalk.distributed`, ``docs/scaling.md``).
 """
 
 from __future__ import annotations
@@ -522,7 +523,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     for i in range(n_calls):
         part = jax.tree.map(lambda x: x[i * c:(i + 1) * c], args)
         _before_call(cfg, mx, part)
-        outs.append(jax.device_get(fn(*shard(part, c))[0]))
+        outs.append(gather(fn(*shard(part, c))[0]))
         if progress is not None:
             progress(min((i + 1) * c, N), N)
     out = jax.tree.map(lambda *xs: np.concatenate(xs)[:N], *outs)
@@ -545,29 +546,72 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
 
 
 def _mesh():
+    """The 1-D mesh ``"batch"`` over every device: this process's, or with ``jax.distributed``
+    (:mod:`jaxwalk.distributed`) every process's (``jax.devices()`` is global there)."""
     import jax
     from jax.sharding import Mesh
 
     return Mesh(np.array(jax.devices()), ("batch",))
 
 
+_UNEVEN = set()
+
+
 def shard(tree, n: int):
-    """Place a batch (leading axis ``n``) across all local devices when ``n`` divides evenly."""
+    """Place a batch (leading axis ``n``) across all devices (of every process) when ``n`` divides evenly.
+
+    With several processes every process holds the whole batch (the same values: the same seed) and
+    gives each of its devices its slice (``jax.make_array_from_callback``): nothing is sent. A batch
+    that does not divide stays on this process's default device: every process then runs all of it.
+    """
     import jax
     from jax.sharding import NamedSharding, PartitionSpec as P
 
     nd = jax.device_count()
+    multi = jax.process_count() > 1
     if nd == 1 or n % nd:
+        if multi and nd > 1 and n not in _UNEVEN:
+            _UNEVEN.add(n)
+            import warnings
+
+            warnings.warn(f"a batch of {n} rollouts does not divide over the {nd} devices of the "
+                          f"{jax.process_count()} processes: every process runs all of it", stacklevel=2)
         return tree
     mesh = _mesh()
 
     def put(x):
-        x = jax.numpy.asarray(x)
-        if x.ndim == 0 or x.shape[0] != n:
-            return jax.device_put(x, NamedSharding(mesh, P()))
-        return jax.device_put(x, NamedSharding(mesh, P("batch", *([None] * (x.ndim - 1)))))
+        spec = P() if np.ndim(x) == 0 or np.shape(x)[0] != n else P("batch", *([None] * (np.ndim(x) - 1)))
+        if multi:
+            xh = np.asarray(x)
+            return jax.make_array_from_callback(xh.shape, NamedSharding(mesh, spec), lambda idx: xh[idx])
+        return jax.device_put(jax.numpy.asarray(x), NamedSharding(mesh, spec))
 
     return jax.tree.map(put, tree)
+
+
+_GATHER = {}
+
+
+def gather(tree):
+    """NumPy copy of a device result on every process. Arrays sharded over several processes' devices
+    are first replicated to every device (one all-gather: the only bytes a generation sends)."""
+    import jax
+    from jax.sharding import NamedSharding, PartitionSpec as P
+
+    leaves = jax.tree.leaves(tree)
+    if all(getattr(x, "is_fully_addressable", True) for x in leaves):
+        return jax.device_get(tree)
+    from jaxwalk.distributed import barrier
+
+    # this process's share done first (dispatch is asynchronous), then wait for the others' (they may
+    # still be compiling or simulating): the all-gather itself would give up on a late peer
+    jax.block_until_ready(tree)
+    barrier("gather")
+    mesh = _mesh()
+    if mesh not in _GATHER:
+        _GATHER[mesh] = jax.jit(lambda t: t, out_shardings=NamedSharding(mesh, P()))
+    rep = _GATHER[mesh](tree)
+    return jax.tree.map(lambda x: np.asarray(x.addressable_data(0)), rep)
 
 
 _COMPILED = {}
@@ -587,14 +631,44 @@ def _before_call(cfg: SimConfig, mx, args):
             compile_notice()
 
 
+def _on_batch_axis(x, mesh) -> bool:
+    sh = getattr(x, "sharding", None)
+    return (getattr(sh, "mesh", None) == mesh and len(getattr(sh, "spec", ())) > 0
+            and sh.spec[0] == "batch" and sh.num_devices > 1)
+
+
 def batched_rollout(cfg: SimConfig, mx):
-    """``jit(vmap(rollout))`` over (params, scenario, key) with a leading batch axis on each."""
+    """``jit(vmap(rollout))`` over (params, scenario, key) with a leading batch axis on each.
+
+    A batch that :func:`shard` laid over the mesh runs as ``jit(shard_map(vmap(rollout)))``: every
+    device vmaps its own slice and the program holds no collective. (Partitioned by plain ``jit``,
+    it all-reduced the vmapped constraint-solver loops' conditions and all-gathered MJX's collision
+    top-k across the devices in every physics step: across hosts, network round trips per step.)
+    Each device still runs its vmapped loops until its own slowest rollout is done; a finished
+    rollout's values do not change in the extra iterations, so the outcome is the same.
+    """
     import jax
+    from jax.sharding import PartitionSpec as P
 
     k = (cfg, id(mx))
     if k not in _COMPILED:
-        _COMPILED[k] = jax.jit(jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx)))
-    return _COMPILED[k]
+        one = jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx))
+        _COMPILED[k] = (one, jax.jit(one), {})
+    one, plain, per_device = _COMPILED[k]
+
+    def call(p, s, key):
+        args = (p, s, key)
+        mesh = getattr(getattr(key, "sharding", None), "mesh", None)
+        if mesh is None or not _on_batch_axis(key, mesh):
+            return plain(*args)
+        leaves, tree = jax.tree.flatten(args)
+        specs = tuple(P("batch") if _on_batch_axis(x, mesh) else P() for x in leaves)
+        if (mesh, tree, specs) not in per_device:
+            per_device[mesh, tree, specs] = jax.jit(jax.shard_map(
+                one, mesh=mesh, in_specs=jax.tree.unflatten(tree, specs), out_specs=P("batch"), check_vma=False))
+        return per_device[mesh, tree, specs](*args)
+
+    return call
 
 
 def broadcast_params(params, n: int):
@@ -647,9 +721,9 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
         n = args[2].shape[0]
         _before_call(cfg, mx, args)
         out, lg = fn(*shard(args, n))
-        outs.append(jax.device_get(out))
+        outs.append(gather(out))
         if log:
-            logs.append(jax.device_get(lg))
+            logs.append(gather(lg))
         if progress:
             progress(min(s + chunk, batch), batch)
     wall = time.perf_counter() - t0

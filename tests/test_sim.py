@@ -141,7 +141,7 @@ def test_bad_inputs_are_refused():
 
 
 SHARD_SCRIPT = r"""
-import json, jax, numpy as np
+import json, re, jax, numpy as np
 from jaxwalk import sim
 assert jax.device_count() == 4, jax.devices()
 model, mx = sim._model("johnny5")
@@ -153,27 +153,31 @@ keys = jax.random.split(jax.random.PRNGKey(0), 4)
 args = sim.shard((pb, scen, keys), 4)
 spec = args[1].z0.sharding.spec
 a, _ = jax.device_get(fn(*args))
-b, _ = jax.device_get(jax.jit(jax.vmap(lambda p, s, k: sim.rollout(p, s, k, cfg, mx)))(pb, scen, keys))
-# tick counters of a threshold (time above the continuous rating, at the limit, tipping) may differ by one
-# tick: XLA compiles the sharded program differently, and a torque within float rounding of the rating
-# falls on either side (measured: 0.872 vs 0.880 s, every continuous field within 1e-7)
-COUNTERS = ("time_over_continuous", "time_at_torque_limit", "time_tipping")
-d = {n: float(np.max(np.abs(np.asarray(x, float) - np.asarray(y, float)))) for n, x, y in zip(a._fields, a, b)
-     if np.all(np.isfinite(np.asarray(x, float)))}
-print(json.dumps(dict(spec=str(spec), n_dev=len(args[1].z0.sharding.device_set),
-    diff=max(v for n, v in d.items() if n not in COUNTERS), ticks=max(d[n] for n in COUNTERS) / sim.DT)))
+# each device holds one rollout: the same rollouts one at a time on one device
+one = jax.jit(jax.vmap(lambda p, s, k: sim.rollout(p, s, k, cfg, mx)))
+b = [jax.device_get(one(*jax.tree.map(lambda x: x[i:i + 1], (pb, scen, keys)))[0]) for i in range(4)]
+b = jax.tree.map(lambda *xs: np.concatenate(xs), *b)
+per_device = list(sim._COMPILED[cfg, id(mx)][2].values())  # the shard_map program the sharded call ran
+hlo = per_device[0].lower(*args).compile().as_text()
+print(json.dumps(dict(spec=str(spec), n_dev=len(args[1].z0.sharding.device_set), n_programs=len(per_device),
+    collectives=re.findall(r"\b(all-gather|all-reduce|collective-permute|all-to-all|reduce-scatter)(?:-start)?\(", hlo),
+    differ=[f for f, x, y in zip(a._fields, a, b) if not np.array_equal(x, y, equal_nan=True)])))
 """
 
 
 def test_sharded_equals_unsharded():
+    """A batch sharded over 4 devices runs one program per device without collectives (shard_map:
+    nothing crosses devices or hosts inside a rollout) and equals, bit for bit, its rollouts run one
+    at a time on one device. (Against one unsharded batch of 4, XLA vectorises differently: float32
+    rounding, ~1e-7 here, and a threshold counter such as time_over_continuous one 8 ms tick off.)"""
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4", JAX_PLATFORMS="cpu",
                PYTHONPATH=str(ROOT))
     res = subprocess.run([sys.executable, "-c", SHARD_SCRIPT], env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     rec = json.loads(res.stdout.strip().splitlines()[-1])
     assert rec["n_dev"] == 4 and "batch" in rec["spec"]
-    assert rec["diff"] < 1e-5
-    assert rec["ticks"] <= 1.0 + 1e-4  # threshold counters: at most one 8 ms tick apart (SHARD_SCRIPT)
+    assert rec["n_programs"] == 1 and rec["collectives"] == []
+    assert rec["differ"] == []
 
 
 def test_contact_pair_budget_covers_every_scenario():
