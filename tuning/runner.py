@@ -25,12 +25,19 @@ checkpoint keep the 0-based index ``g`` (the key stream and resume use it).
 
 Files in DIR (group-readable under the usual umask): ``job.json`` (the validated job),
 ``log.jsonl``, ``checkpoint.npz``, ``report.json``, ``export/``, ``replay/``.
+
+Several processes (``jax.distributed``, :mod:`jaxwalk.distributed`, ``docs/scaling.md``): every
+process runs the same generations (the same seed: the same candidates; the rollouts sharded over
+every process's devices, the outcomes gathered to all), and only process 0 reads and writes DIR: on
+``--resume`` it sends the others its checkpoint and log; the logged replay is deferred to
+``jaxwalk replay DIR`` (``replay_request.json``).
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
+import io
 import json
 import math
 import os
@@ -46,7 +53,7 @@ from jaxwalk import params as JP
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
 from tuning import scenarios as SC
-from tuning.job import Job
+from tuning.job import Job, JobError
 from tuning.space import SearchSpace
 
 CHECKPOINT_FORMAT = 2  # 2: evosax optimizer states (format 1 held the hand-written CMA-ES / OpenAI-ES states)
@@ -137,10 +144,12 @@ def load_checkpoint(path: Path, template) -> tuple:
 
 
 def _read_log(path: Path) -> list:
-    if not path.exists():
-        return []
+    return _parse_log(path.read_text()) if path.exists() else []
+
+
+def _parse_log(text: str) -> list:
     out = []
-    for line in path.read_text().splitlines():
+    for line in text.splitlines():
         line = line.strip()
         if line:
             try:
@@ -155,6 +164,65 @@ def _append_log(path: Path, record: dict):
         f.write(json.dumps(record) + "\n")
         f.flush()
         os.fsync(f.fileno())
+
+
+# ------------------------------------------------------------------------------------------ processes
+def _processes() -> tuple:
+    """``(writer, multi)``: whether this process writes the run directory (process 0; the only one
+    with several ``jax.distributed`` processes) and whether there are several."""
+    import jax
+
+    return jax.process_index() == 0, jax.process_count() > 1
+
+
+def _from_process_0(code: int, blobs: list) -> tuple:
+    """Several processes: process 0 (the only one that reads the run directory) sends the others
+    ``code`` and the byte strings ``blobs`` (its checkpoint, log, report); returns them on every
+    process. ``code`` < 0: process 0 refused the directory, the others raise :class:`ResumeError`."""
+    import jax
+    from jax.experimental import multihost_utils as mh
+
+    from jaxwalk.distributed import barrier
+
+    w = jax.process_index() == 0
+    barrier("run_dir")
+    head = np.array([code] + [len(b) if w else 0 for b in blobs], np.int32)
+    head = np.asarray(mh.broadcast_one_to_all(head if w else np.zeros_like(head)))
+    code, sizes = int(head[0]), [int(n) for n in head[1:]]
+    if code < 0:
+        raise ResumeError("process 0 refused the run directory (its message says why)")
+    if sum(sizes):
+        buf = np.frombuffer(b"".join(blobs), np.uint8) if w else np.zeros(sum(sizes), np.uint8)
+        data = bytes(np.asarray(mh.broadcast_one_to_all(buf), np.uint8))
+        ends = np.cumsum(sizes)
+        blobs = [data[e - n:e] for n, e in zip(sizes, ends)]
+    return code, blobs
+
+
+def _same_job(fp: str) -> None:
+    """Several processes: every one must run the same job (else their candidates differ and the
+    shared generation means nothing); refused on every process alike, naming the first that differs."""
+    from jax.experimental import multihost_utils as mh
+
+    from jaxwalk.distributed import barrier
+
+    barrier("job")
+    fps = np.asarray(mh.process_allgather(np.frombuffer(bytes.fromhex(fp), np.uint8)))
+    hexes = [bytes(np.asarray(r, np.uint8)).hex() for r in fps]
+    other = [i for i, h in enumerate(hexes) if h != hexes[0]]
+    if other:
+        raise JobError(f"process {other[0]} runs another job than process 0 (fingerprint {hexes[other[0]][:12]} != "
+                       f"{hexes[0][:12]}): give every process the same job file")
+
+
+def _agree(flag: bool) -> bool:
+    """Process 0's ``flag`` on every process (a decision that must not differ between them)."""
+    from jax.experimental import multihost_utils as mh
+
+    from jaxwalk.distributed import barrier
+
+    barrier("agree")
+    return bool(np.asarray(mh.broadcast_one_to_all(np.array(int(flag), np.int32))))
 
 
 # ------------------------------------------------------------------------------------------ progress
@@ -317,7 +385,7 @@ def _optional(module: str, name: str):
 
 
 def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key, picks: dict, out_dir: Path,
-                    say: Callable = print) -> dict:
+                    say: Callable = print, defer: Optional[str] = None) -> dict:
     """REPLAY HOOK: rerun recordings of the chosen held-out rollouts of the tuned gains.
 
     Calls ``record_rollouts(params, scenarios, key, rollouts, out_dir, *, controller, robot)`` from
@@ -326,10 +394,15 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     simulated; it should rerun them with the log on and write ``.rrd`` files with
     :func:`jaxwalk.replay.write_rrd`. Until then writes ``replay_request.json`` with everything
     needed to regenerate them (TODO(replay): wire once jaxwalk.sim.record_rollouts exists).
+    ``defer``: a reason to write only the request (``jaxwalk replay DIR`` renders it later).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
+    if defer is not None:
+        atomic_write_text(out_dir / "replay_request.json", json.dumps(request, indent=2))
+        return {"method": f"deferred: {defer}; `jaxwalk replay {out_dir.parent}` re-simulates the picks and writes "
+                          "replay/replay.rrd"}
     if importlib.util.find_spec("rerun") is None:
         # a GPU box without rerun-sdk (its wheel is ~170 MB): skip the logged re-run here (a second
         # compilation) and leave the request; `jaxwalk replay DIR` renders it where rerun is installed
@@ -414,7 +487,9 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     import jax
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    writer, multi = _processes()
+    if writer:
+        out.mkdir(parents=True, exist_ok=True)
     ckpt, log_path = out / "checkpoint.npz", out / "log.jsonl"
     space = SearchSpace.from_job(job)
     opt = OPT.make(job, space.d)
@@ -429,34 +504,56 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     best = {"unit": space.initial_unit(), "key": np.full(1, np.inf), "generation": -1, "score": float("nan"),
             "terms": {}}
     fp = job.fingerprint()
-    if ckpt.exists() and not resume:
-        raise ResumeError(f"{out} already holds a tuning run (checkpoint.npz): pass --resume to continue it "
-                          f"or choose another --out")
-    if resume and ckpt.exists():
-        meta, bu, bk, state = load_checkpoint(ckpt, state)
-        if meta.get("fingerprint") != fp:
-            raise ResumeError(f"{ckpt} belongs to job {meta.get('job')!r} with another configuration "
-                              f"(fingerprint {meta.get('fingerprint', '?')[:12]} != {fp[:12]}): cannot resume it "
-                              "with this job file")
+    if multi:
+        _same_job(fp)
+    # process 0 alone reads and writes the run directory; with several processes it sends the others
+    # what it read (code 0: a fresh run, 1: resume, 2: resume of a finished run, nothing to do)
+    code, blobs = 0, [b"", b"", b""]
+    if writer:
+        try:
+            if ckpt.exists() and not resume:
+                raise ResumeError(f"{out} already holds a tuning run (checkpoint.npz): pass --resume to continue it "
+                                  f"or choose another --out")
+            if resume and ckpt.exists():
+                blobs[0] = ckpt.read_bytes()
+                meta = load_checkpoint(io.BytesIO(blobs[0]), state)[0]
+                if meta.get("fingerprint") != fp:
+                    raise ResumeError(f"{ckpt} belongs to job {meta.get('job')!r} with another configuration "
+                                      f"(fingerprint {meta.get('fingerprint', '?')[:12]} != {fp[:12]}): cannot resume "
+                                      "it with this job file")
+                blobs[1] = log_path.read_bytes() if log_path.exists() else b""
+                code = 1
+                if int(meta["generations_done"]) >= job.optimizer.generations and not redo_heldout \
+                        and _finished_report(out, job) is not None:
+                    code, blobs[2] = 2, (out / "report.json").read_bytes()
+        except ResumeError:
+            if multi:
+                _from_process_0(-1, blobs)
+            raise
+    if multi:
+        code, blobs = _from_process_0(code, blobs)
+    if code:
+        meta, bu, bk, state = load_checkpoint(io.BytesIO(blobs[0]), state)
         start = int(meta["generations_done"])
         best = {"unit": bu, "key": bk, "generation": int(meta["best_generation"]), "score": meta["best_score"],
                 "terms": meta["best_terms"]}
-        history = [r for r in _read_log(log_path) if r.get("generation", 1 << 60) < start]
-        done_before = _finished_report(out, job) if start >= job.optimizer.generations else None
-        if done_before is not None and not redo_heldout:
+        history = [r for r in _parse_log(blobs[1].decode()) if r.get("generation", 1 << 60) < start]
+        if code == 2:
             print(f"{job.name!r} in {out} is already finished ({start}/{job.optimizer.generations} generations, "
                   f"{out / 'report.json'}): nothing re-done (--redo-heldout redoes the held-out comparison, "
                   "export and replay)", flush=True)
             res = RunResult(job, out, start, bu, space.as_dict(space.to_values(bu)), bk, int(meta["best_generation"]),
-                            history, state, done_before)
+                            history, state, json.loads(blobs[2]))
             return res
-        atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in history))
+        if writer:
+            atomic_write_text(log_path, "".join(json.dumps(r) + "\n" for r in history))
         print(f"resuming {job.name!r} from {out} after generation {start}/{job.optimizer.generations}", flush=True)
     else:
         if resume:
             print(f"--resume: no checkpoint in {out}, starting {job.name!r} from generation 0", flush=True)
-        atomic_write_text(out / "job.json", json.dumps(job.to_dict(), indent=2))
-        atomic_write_text(log_path, "")
+        if writer:
+            atomic_write_text(out / "job.json", json.dumps(job.to_dict(), indent=2))
+            atomic_write_text(log_path, "")
     total = job.optimizer.generations
     end = total if stop_after is None else min(total, int(stop_after))
     bar = _Progress(progress, total, start, f"tune {job.name}")
@@ -466,7 +563,8 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
             if max_wall is not None and gen_walls:
                 typ = gen_walls[-1] if len(gen_walls) == 1 else float(np.median(gen_walls[1:]))
                 need = typ * (1 + _heldout_calls(job)) + 0.1 * typ
-                if clock() - t_call + need > max_wall:
+                over = clock() - t_call + need > max_wall
+                if over if not multi else _agree(over):  # process 0's clock decides for every process
                     budget_stop = {"reason": f"max_wall {max_wall:g} s: one more generation plus the held-out "
                                              f"comparison would take ~{need:.0f} s with {clock() - t_call:.0f} s used",
                                    "generations_planned": total, "generations_done": g}
@@ -495,11 +593,13 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
             gen_walls.append(clock() - t0)
             rec = _generation_record(job, g, fit, gb, best, space, opt, state, gen_walls[-1])
             rec.update(extra)
-            _append_log(log_path, rec)
             history.append(rec)
-            meta = {"format": CHECKPOINT_FORMAT, "job": job.name, "fingerprint": fp, "generations_done": g + 1,
-                    "best_generation": best["generation"], "best_score": best["score"], "best_terms": best["terms"]}
-            save_checkpoint(ckpt, meta, best["unit"], best["key"], state)
+            if writer:
+                _append_log(log_path, rec)
+                meta = {"format": CHECKPOINT_FORMAT, "job": job.name, "fingerprint": fp, "generations_done": g + 1,
+                        "best_generation": best["generation"], "best_score": best["score"],
+                        "best_terms": best["terms"]}
+                save_checkpoint(ckpt, meta, best["unit"], best["key"], state)
             bar.update(rec)
     finally:
         bar.close()
@@ -722,14 +822,18 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
                 "held_out_score": float(fit.score[exp_i]),
                 "search_generation": res.best_generation + 1 if exp_i == 0 else None}
     tuned = space.params_export(units[exp_i])
+    writer, multi = _processes()
     old_export = (out / "export").exists()
-    if old_export:
+    if old_export and writer:
         say(f"export: replacing this run's earlier export in {out / 'export'}")
-    export_info = export_best(job, tuned, space, out / "export", held_out_score=float(fit.score[exp_i]),
-                              notes=f"tuning job {job.name} ({job.optimizer.kind}), preset {job.preset}, searched "
-                                    f"{', '.join(space.names)}; exported: {names[exp_i]}, the held-out winner among the "
-                                    f"searched candidates. {verdict['statement']}",
-                              overwrite=old_export, say=say)
+    if writer:
+        export_info = export_best(job, tuned, space, out / "export", held_out_score=float(fit.score[exp_i]),
+                                  notes=f"tuning job {job.name} ({job.optimizer.kind}), preset {job.preset}, "
+                                        f"searched {', '.join(space.names)}; exported: {names[exp_i]}, the held-out "
+                                        f"winner among the searched candidates. {verdict['statement']}",
+                                  overwrite=old_export, say=say)
+    else:
+        export_info = {"method": "written by process 0 (the only process that writes)", "files": []}
     n_cand = int(sum(r["n_candidates"] for r in res.history))
     report = {
         "job": job.name, "fingerprint": job.fingerprint(), "controller": job.controller, "preset": job.preset,
@@ -749,7 +853,8 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
         "history": [{"generation": r["generation"] + 1, **{k: r[k] for k in ("score_best", "score_mean", "n_valid")}}
                     for r in res.history],
     }
-    atomic_write_text(out / "report.json", json.dumps(report, indent=2))  # the comparison is kept if the replay fails
+    if writer:  # the comparison is kept if the replay fails
+        atomic_write_text(out / "report.json", json.dumps(report, indent=2))
     print(format_table(job, rows))
     print(f"verdict: {verdict['statement']}", flush=True)
     if verdict.get("ranked_above_exported"):
@@ -764,9 +869,15 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
     for fmt, why in export_info.get("refused", {}).items():
         print(f"export: {fmt} not written ({why}); to export anyway: jaxwalk export {out} --format {fmt} --force "
               f"--out DIR", flush=True)
-    replay_info = replay_rollouts(job, tuned, scen_h, key_h, picks, out / "replay", say=say)
+    if writer:
+        # several processes: the logged re-run would be process 0's alone while the others wait at exit
+        replay_info = replay_rollouts(job, tuned, scen_h, key_h, picks, out / "replay", say=say,
+                                      defer="a multi-process run (jax.distributed)" if multi else None)
+    else:
+        replay_info = {"method": "written by process 0 (the only process that writes)"}
     report["replay"] = {"picks": picks, **replay_info}
-    atomic_write_text(out / "report.json", json.dumps(report, indent=2))
+    if writer:
+        atomic_write_text(out / "report.json", json.dumps(report, indent=2))
     print(f"report: {out / 'report.json'}   export: {out / 'export'}   replay: {out / 'replay'}", flush=True)
     return report
 
