@@ -28,11 +28,12 @@ class UserError(Exception):
 
 
 def _user_error_types() -> tuple:
+    from jaxwalk.distributed import DistributedError
     from jaxwalk.export import ExportError
     from tuning.job import JobError
     from tuning.runner import ResumeError
 
-    return UserError, ExportError, JobError, ResumeError, OSError
+    return UserError, ExportError, JobError, ResumeError, DistributedError, OSError
 
 
 def _one_line(e: BaseException) -> str:
@@ -274,7 +275,25 @@ WALL_SCOPE = "setup + compilation + rollouts"  # of sim.simulate; not the summar
 def _cmd_tune(args) -> int:
     from tuning.runner import main_tune
 
+    if args.distributed:
+        _join_processes()
     return main_tune(args)
+
+
+def _join_processes():
+    """``--distributed``: join the ``jax.distributed`` job (:mod:`jaxwalk.distributed`) before any JAX
+    computation. Processes other than 0 keep stderr (errors, warnings) and drop stdout: process 0
+    prints the run, as it alone writes it."""
+    from jaxwalk import distributed
+
+    distributed.settings()  # a wrong setting is one line before the long start-up
+    index, count, n_dev = distributed.initialize()
+    print(f"jax.distributed: process {index} of {count}, {n_dev} devices in all", flush=True)
+    if index != 0:  # file descriptor 1 itself: the C++ runtime (Gloo, XLA) prints there too
+        sys.stdout.flush()
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 1)
+        os.close(null)
 
 
 def _cmd_replay(args) -> int:
@@ -438,6 +457,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", default="auto", choices=("auto", "rich", "plain", "none"))
     p.add_argument("--max-wall", type=float, default=None, metavar="S",
                    help="wall-clock budget [s]: stop the generations in time for the held-out comparison")
+    p.add_argument("--distributed", action="store_true",
+                   help="one process per host on jax.distributed, the rollouts sharded over every host's devices "
+                   "(JAXWALK_COORDINATOR=host:port, JAXWALK_NUM_PROCESSES, JAXWALK_PROCESS_ID, or SLURM's srun; "
+                   "docs/scaling.md); only process 0 writes --out")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("replay", help="render a tuning run's deferred replay (made where rerun-sdk was missing), "
                        "or --web: serve a recording in rerun's web viewer")
