@@ -62,7 +62,9 @@ def test_open_loop_short_walk_makes_progress():
     margin, edge = replay.support_margin(log, sim._model("johnny5")[0])
     tipping = margin[0] < TIP_MARGIN
     assert tipping.sum() > 0  # the open-loop support foot rolls onto its inner edge in SSP (README)
-    assert np.all(edge[0][tipping] == 1)  # a side edge, not the toe or heel
+    # mostly a side edge; on the default model (Dynamixel servo, rubber sole) also the toe or heel at times
+    # (the old spring / rigid-sole model tipped on side edges only)
+    assert np.isin(edge[0][tipping], (0, 1)).all() and np.mean(edge[0][tipping] == 1) > 0.5
     assert abs(float(out.time_tipping[0]) / sim.DT - tipping.sum()) <= 2
     assert float(out.min_zmp_margin[0]) == pytest.approx(float(margin[0].min()), abs=1e-4)
 
