@@ -30,6 +30,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from jaxwalk import metrics as M
+from jaxwalk.servo import DEFAULT_SERVO
 from tuning.job import Job
 from tuning.space import SearchSpace
 
@@ -58,7 +59,8 @@ def sim_evaluator(job: Job) -> Callable:
 
     chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
-    sv = {"servo": job.servo, "sole": job.sole}
+    # only what differs from jaxwalk.sim's defaults (evaluators written before the keys existed keep working)
+    sv = {k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber")) if v != d}
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:

@@ -50,6 +50,7 @@ from typing import Any, Callable, NamedTuple, Optional
 import numpy as np
 
 from jaxwalk import params as JP
+from jaxwalk.servo import DEFAULT_SERVO
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
 from tuning import scenarios as SC
@@ -416,7 +417,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
                 f"({', '.join(request['rollouts'])}) with the log on")
             kw = {"progress": lambda k, n, lab: say(f"replay: rendered {k}/{n} ({lab})")} \
                 if _accepts(fn, "progress") else {}
-            kw["servo"], kw["sole"] = job.servo, job.sole
+            kw.update({k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber")) if v != d})
             res = fn(params, scenarios, key, request["rollouts"], out_dir, controller=job.controller, robot=job.robot,
                      **kw)
             return {"method": f"{module}.record_rollouts", "result": str(res)}
@@ -957,8 +958,9 @@ def render_replay(run_dir) -> dict:
           flush=True)
     kw = {"progress": lambda k, n, lab: print(f"replay: rendered {k}/{n} ({lab})", flush=True)} \
         if _accepts(sim.record_rollouts, "progress") else {}
-    kw["servo"] = req.get("servo", "spring")  # requests name their servo unless it was the spring
-    kw["sole"] = req.get("sole", "rigid")  # requests written before the rubber sole ran on the rigid one
+    # requests name their servo unless it was the spring, and their sole unless it was the rigid one (older runs)
+    sv = (("servo", req.get("servo", "spring"), DEFAULT_SERVO), ("sole", req.get("sole", "rigid"), "rubber"))
+    kw.update({k: v for k, v, d in sv if v != d})
     path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
     ok = np.asarray(out.success, bool)
