@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     from jaxwalk import export as EX
     from jaxwalk import params as JP
     from jaxwalk import sim
-    from tuning import scenarios as SC
+    from tuning import scenarios as MIX
 
     sets = {"OPC (preset:robotis)": JP.default_params("robotis"), "quickstart export": EX.load_params(Path(a.export)),
             "zero": JP.default_params("zero")}
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     report = {"export": str(a.export), "sets": names, "runs": []}
     for scen, noise, n, seed in runs:
         t0 = time.perf_counter()
-        ss = SC.ScenarioSet((SC.ScenarioEntry(scen, 1.0, n, noise, noise, noise, noise),))
+        ss = MIX.ScenarioSet((MIX.ScenarioEntry(scen, 1.0, n, noise, noise, noise, noise),))
         out = sim.evaluate(batch, ss, jax.random.PRNGKey(seed), controller="robotis", chunk=16)
         wall = time.perf_counter() - t0
         ok = np.asarray(out.success, bool)

@@ -55,6 +55,7 @@ N_LEG_JOINTS = 12
 ANKLE_JOINTS = (4, 5, 10, 11)  # r/l an_p, an_r in jaxwalk.kinematics.LEG_JOINTS order
 ANKLE_KP_SCALE_MAX = 4.0
 CONTACT_GEOM_PREFIXES = ("floor", "terrain_", "r_sole_", "l_sole_")
+LEVELS = ("none", "thesis")  # level of a distribution in :func:`level_spec`
 
 
 # ---------------------------------------------------------------------------- records
@@ -203,6 +204,28 @@ def none_spec(terrain: TerrainSpec = TerrainSpec(height_error=0.0, x_error=0.0))
                       sole_stiffness_scale=one)
     return WorldSpec(sensor=sensor, model=model, terrain=terrain._replace(height_error=0.0, x_error=0.0),
                      pushes=PushSpec(prob=0.0))
+
+
+def level_spec(sensor: str = "none", model_errors: str = "none", terrain_error: str = "none",
+               pushes: str = "none", ankle_kp_scale: Optional[Range] = None) -> WorldSpec:
+    """A WorldSpec with each distribution at a level of :data:`LEVELS`: ``"thesis"`` takes it from
+    :func:`default_spec` (the thesis magnitudes), ``"none"`` from :func:`none_spec` (off).
+
+    ``terrain_error`` decides only whether the physics sees the planned terrain perturbed (+-2 cm
+    heights, +-1 cm position); the planned terrain is the scenario's. ``ankle_kp_scale = (lo, hi)``
+    widens the ankle servos' stiffness range on top of ``model_errors``
+    (:attr:`ModelSpec.ankle_kp_scale`)."""
+    levels = dict(sensor=sensor, model_errors=model_errors, terrain_error=terrain_error, pushes=pushes)
+    bad = {k: v for k, v in levels.items() if v not in LEVELS}
+    if bad:
+        raise ValueError(f"levels {bad}: expected one of {LEVELS}")
+    thesis, none = default_spec(), none_spec()
+    pick = lambda level: thesis if level == "thesis" else none  # noqa: E731
+    model = pick(model_errors).model
+    if ankle_kp_scale is not None:
+        model = model._replace(ankle_kp_scale=tuple(float(a) for a in ankle_kp_scale))
+    return WorldSpec(sensor=pick(sensor).sensor, model=model, terrain=pick(terrain_error).terrain,
+                     pushes=pick(pushes).pushes)
 
 
 def thesis_terrains(**kw) -> TerrainSpec:

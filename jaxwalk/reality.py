@@ -81,7 +81,7 @@ def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0, 
 
     flat = T.terrain_params("flat")
     worlds = worlds._replace(terrain=jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * n), flat))
-    scen = sim.Scenario(plan=jax.tree.map(jnp.asarray, stacked), world=worlds, z0=jnp.zeros(n, jnp.float32),
+    scen = sim.RolloutInputs(plan=jax.tree.map(jnp.asarray, stacked), world=worlds, z0=jnp.zeros(n, jnp.float32),
                         tilt0=jnp.zeros((n, 2), jnp.float32))
     pb = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x, jnp.float32) for x in xs]),
                       *[as_arrays(p, np.float32) for _, _, p in labels_plans_params])

@@ -674,7 +674,7 @@ def make_blueprint(roots: Sequence[str], labels: Sequence[str]):
 
 # ------------------------------------------------------------------------------------ public entry
 def _terrain_of(scenarios, i):
-    """The true terrain (8 boxes, world frame) of rollout ``i`` of a Scenario batch (NumPy)."""
+    """The true terrain (8 boxes, world frame) of rollout ``i`` of a RolloutInputs batch (NumPy)."""
     from jaxwalk import terrain as T
 
     w = scenarios.world
@@ -698,7 +698,7 @@ def write_rrd(path, log, info: Optional[dict] = None, indices: Optional[Sequence
     ``info``: the dict of :func:`jaxwalk.sim.simulate` (``controller``, ``names``, optional ``scenarios``);
     ``indices``: rollouts to write (default: best/median/worst from ``outcome`` when given, else all
     up to 8); ``labels``: their names (tab titles); ``outcome``: the batch :class:`jaxwalk.metrics.Outcome`
-    (failure names, selection, info text); ``scenarios``: the :class:`jaxwalk.sim.Scenario` batch for the
+    (failure names, selection, info text); ``scenarios``: the :class:`jaxwalk.sim.RolloutInputs` batch for the
     terrain (else ``info["scenarios"]``); ``terrain``: a :class:`jaxwalk.terrain.Terrain` with a leading
     batch axis instead; none of them: flat floor only. ``model``: the MjModel the rollouts used
     (default ``johnny5``). Rollout ``j`` of the selection is drawn ``j * spacing`` m along +y.

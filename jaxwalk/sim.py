@@ -1,6 +1,6 @@
 """Closed loop in MJX: GPG -> sensors with faults -> balance control -> IK -> servos -> physics.
 
-One pure rollout, ``rollout(params, scenario, key, cfg, mx) -> (Outcome, Log | None)``, is a
+One pure rollout, ``rollout(params, inputs, key, cfg, mx) -> (Outcome, Log | None)``, is a
 ``lax.scan`` over 8 ms control ticks (thesis Fig. 2.1/4.1) with ``cfg.n_substeps`` MJX steps per
 tick. Per tick:
 
@@ -80,8 +80,9 @@ class SimConfig:
             raise ValueError(f"startup={self.startup} s: must be a multiple of {DT} s in [0, {MAX_STARTUP:g}]")
 
 
-class Scenario(NamedTuple):
-    """Per-rollout inputs (a pytree: every leaf gets the batch axis)."""
+class RolloutInputs(NamedTuple):
+    """Per-rollout inputs (a pytree: every leaf gets the batch axis): a scenario's plan and start
+    (:mod:`jaxwalk.scenarios`) in one sampled world."""
 
     plan: gait.FootstepPlan
     world: object  # jaxwalk.randomize.WorldParams (faults, model errors, terrain, pushes)
@@ -176,7 +177,7 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     return sp, m
 
 
-def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
+def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     """One closed-loop rollout; pure (vmap/jit it). Returns ``(Outcome, Log or None)``.
 
     The first ``cfg.startup`` s (plan time ``[-startup, 0)``) are the robot's start-up: it stands on
@@ -377,7 +378,7 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     Plans are padded to a common length; rollout ``r`` (scenario-major order) gets the world
     ``sample_world(spec, fold_in(key, r))`` of its entry's spec, with its terrain set to the
     scenario's (what the plan was made for) and the scenario's deterministic pushes. Returns
-    ``(Scenario batch, n_ticks, scenario name per rollout)``.
+    ``(RolloutInputs batch, n_ticks, scenario name per rollout)``.
     """
     import jax
     import jax.numpy as jnp
@@ -416,7 +417,7 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     plan_b = jax.tree.map(lambda x: jnp.asarray(x)[idx], stacked)
     z0 = jnp.asarray(np.array([d.z0 for d in defs], np.float32)[idx])
     tilt0 = jnp.zeros((len(idx), 2), jnp.float32)
-    return Scenario(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
+    return RolloutInputs(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
 
 
 def noise_spec(noise: str):
@@ -430,7 +431,7 @@ def noise_spec(noise: str):
 
 def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=None, t_end=None):
     """``n`` rollouts cycling over ``names`` with worlds from the noise spec; world i from
-    ``fold_in(PRNGKey(seed), i)``. Returns ``(Scenario batch, n_ticks, names per rollout)``."""
+    ``fold_in(PRNGKey(seed), i)``. Returns ``(RolloutInputs batch, n_ticks, names per rollout)``."""
     import jax
 
     spec = noise_spec(noise)
@@ -469,13 +470,22 @@ def _model(variant: str, sole: str = "rubber"):
     return _MODELS[variant, sole]
 
 
+def rollout_entries(mix) -> list:
+    """The ``[(scenario name, WorldSpec, count), ...]`` entries of :func:`build_rollouts` from ``mix``:
+    such a list itself, or an object that gives it by ``mix.rollout_entries()`` (an application's
+    scenario mix, e.g. a tuning job's; the library does not know its type)."""
+    fn = getattr(mix, "rollout_entries", None)
+    return list(fn() if callable(fn) else mix)
+
+
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
              servo: str = "spring", sole: str = "rubber"):
-    """Tuning evaluator (``tuning.evaluators.sim_evaluator``): every candidate on the same rollouts.
+    """Every candidate on the same rollouts (the tuning evaluator: ``tuning.evaluators.sim_evaluator``).
 
-    ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: a
-    ``tuning.scenarios.ScenarioSet`` (R rollouts, scenario-major); ``key``: the worlds' key (the
+    ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: the
+    rollout entries ``[(scenario name, WorldSpec, count), ...]`` of :func:`build_rollouts` (or a mix
+    that gives them, :func:`rollout_entries`; R rollouts, scenario-major); ``key``: the worlds' key (the
     same key gives every candidate the same R worlds: common random numbers). Returns an
     :class:`Outcome` of (P, R) arrays. ``differentiable=True``: ``params_batch`` is one Params
     (no candidate axis) and the result a scalar short-horizon loss (see :func:`short_horizon_loss`).
@@ -490,11 +500,8 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     import jax
     import jax.numpy as jnp
 
-    from tuning.scenarios import world_spec
-
     model, mx = _model(robot, sole)
-    entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
-    scen, n_ticks, _ = build_rollouts(entries, key, model)
+    scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
     cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo)
     if differentiable and servo != "spring":
         # the encoder's rounding and the servo's clips have no useful derivative: gradients stay on the spring
@@ -615,7 +622,7 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     before the plan (default :attr:`SimConfig.startup`, the robot's 2 s blend). ``servo``: ``"spring"`` or
     ``"dynamixel"`` (:attr:`SimConfig.servo`). ``sole``: ``"rubber"`` or ``"rigid"``
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
-    Scenario batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
+    RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
     """
     import jax
 
@@ -692,7 +699,8 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that
-    ``evaluate(..., scenarios, key)`` simulated for one candidate; ``params``: that candidate's
+    ``evaluate(..., scenarios, key)`` simulated for one candidate (``scenarios``: the same rollout
+    entries or mix, :func:`rollout_entries`); ``params``: that candidate's
     Params. Writes ``out_dir/replay.rrd`` (:func:`jaxwalk.replay.write_rrd`) and returns its path
     (with ``return_outcome``: ``(path, Outcome of the re-run rollouts)``). The entities are named
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
@@ -703,11 +711,9 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     from pathlib import Path
 
     from jaxwalk import replay
-    from tuning.scenarios import world_spec
 
     model, mx = _model(robot, sole)
-    entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
-    scen, n_ticks, names = build_rollouts(entries, key, model)
+    scen, n_ticks, names = build_rollouts(rollout_entries(scenarios), key, model)
     labels = list(rollouts)
     idx = np.array([int(rollouts[k]) for k in labels])
     R = int(scen.z0.shape[0])

@@ -8,7 +8,8 @@ The runner calls an evaluator as ::
 * ``params_batch``: :class:`jaxwalk.params.Params` with a leading candidate axis ``P`` on **every**
   leaf (NumPy arrays of the job's dtype; searched leaves vary, the others repeat the preset),
 * ``scenarios``: :class:`tuning.scenarios.ScenarioSet` (hashable), ``R = scenarios.n_rollouts``
-  rollouts per candidate laid out scenario-major,
+  rollouts per candidate laid out scenario-major (the library takes it as its rollout entries,
+  :meth:`~tuning.scenarios.ScenarioSet.rollout_entries`),
 * ``key``: a JAX PRNG key. The same key must give the same R worlds (terrain, model errors,
   faults) to every candidate of the call (common random numbers: candidates are compared on the
   same rollouts), and the same result when called again (the runner's resume relies on it).
@@ -17,8 +18,8 @@ The runner calls an evaluator as ::
 * ``progress`` (optional keyword): ``progress(done, total)`` rollouts of the P*R, after each device
   call (the runner's held-out progress; an evaluator without the keyword is called without it).
 
-:func:`sim_evaluator` binds ``jaxwalk.sim.evaluate`` (the closed-loop MJX rollouts, provided by
-the simulator) to a job; :func:`analytic_evaluator` is a cheap pure-JAX stand-in for tests and
+:func:`sim_evaluator` binds ``jaxwalk.sim.evaluate`` (the closed-loop MJX rollouts of the library)
+to a job; :func:`analytic_evaluator` is a cheap pure-JAX stand-in for tests and
 ``jaxwalk tune --evaluator analytic``.
 """
 
@@ -40,17 +41,13 @@ SIM_CONTRACT = ("jaxwalk.sim.evaluate(params_batch, scenarios, key, *, controlle
 
 
 def sim_evaluator(job: Job) -> Callable:
-    """``jaxwalk.sim.evaluate`` bound to the job's controller and robot variant.
+    """``jaxwalk.sim.evaluate`` bound to the job's controller, robot variant, servo model and sole.
 
-    Raises ``NotImplementedError`` naming the missing piece when the simulator does not provide it.
+    Raises ``NotImplementedError`` if the ``jaxwalk.sim`` module found has no ``evaluate`` (the contract).
     """
-    try:
-        sim = importlib.import_module("jaxwalk.sim")
-    except ModuleNotFoundError as e:
-        if e.name != "jaxwalk.sim":
-            raise
-        raise NotImplementedError(f"jaxwalk.sim does not exist yet: the tuning runner needs {SIM_CONTRACT}. "
-                                  "Use --evaluator analytic to exercise the tuning pipeline meanwhile.") from None
+    # JAX boundary: importing tuning loads no JAX; jaxwalk.sim (JAX, MJX) is loaded when a job is
+    # bound to it, and looked up in sys.modules at that moment (a test stands in for it there)
+    sim = importlib.import_module("jaxwalk.sim")
     fn = getattr(sim, "evaluate", None)
     if not callable(fn):
         raise NotImplementedError(f"jaxwalk.sim has no evaluate(): the tuning runner needs {SIM_CONTRACT}. "
@@ -58,7 +55,8 @@ def sim_evaluator(job: Job) -> Callable:
 
     chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
-    sv = ({} if job.servo == "spring" else {"servo": job.servo}) | {"sole": job.sole}
+    # servo and sole only where they differ from sim.evaluate's defaults ("spring", "rubber")
+    sv = ({} if job.servo == "spring" else {"servo": job.servo}) | ({} if job.sole == "rubber" else {"sole": job.sole})
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:

@@ -25,7 +25,7 @@ from jaxwalk import metrics as M
 from jaxwalk import params as JP
 from jaxwalk.servo import SERVO_MODELS
 from jaxwalk.limits import export_range
-from tuning import scenarios as SC
+from tuning import scenarios as MIX
 
 CONTROLLERS = ("robotis", "thesis")
 ROBOTS = ("nominal", "johnny5")
@@ -116,7 +116,7 @@ class Job:
     controller: str
     preset: str
     search: Tuple[SearchParam, ...]
-    scenarios: SC.ScenarioSet
+    scenarios: MIX.ScenarioSet
     objective: Objective
     constraints: Tuple[Constraint, ...] = ()
     optimizer: Optimizer = Optimizer()
@@ -349,22 +349,22 @@ def _check_hysteresis(r: _Reader, search, base):
               f"(highest {la[1]} N) for every candidate: make the ranges disjoint")
 
 
-def _scenarios(r: _Reader, tables: list) -> SC.ScenarioSet:
+def _scenarios(r: _Reader, tables: list) -> MIX.ScenarioSet:
     out = []
-    keys = ("name", "weight", "rollouts", "noise", "ankle_kp_scale") + SC.DISTRIBUTIONS
+    keys = ("name", "weight", "rollouts", "noise", "ankle_kp_scale") + MIX.DISTRIBUTIONS
     for i, t in enumerate(tables):
         p = f"scenarios[{i}]"
         t = dict(t)
-        name = r.get(t, "name", p, str, choices=tuple(SC.catalogue()))
+        name = r.get(t, "name", p, str, choices=tuple(MIX.catalogue()))
         weight = r.get(t, "weight", p, float, 1.0, lo=0.0, lo_open=True)
         rollouts = r.get(t, "rollouts", p, int, 1, lo=1, hi=4096)
-        noise = r.get(t, "noise", p, str, "none", choices=SC.LEVELS)
-        dist = {k: r.get(t, k, p, str, noise, choices=SC.LEVELS) for k in SC.DISTRIBUTIONS}
+        noise = r.get(t, "noise", p, str, "none", choices=MIX.LEVELS)
+        dist = {k: r.get(t, k, p, str, noise, choices=MIX.LEVELS) for k in MIX.DISTRIBUTIONS}
         ankle = _ankle_range(r, t, p)
         r.leftover(t, p, keys)
         if name is not None:
-            out.append(SC.ScenarioEntry(name, weight, rollouts, **dist, ankle_kp_scale=ankle))
-    return SC.ScenarioSet(tuple(out))
+            out.append(MIX.ScenarioEntry(name, weight, rollouts, **dist, ankle_kp_scale=ankle))
+    return MIX.ScenarioSet(tuple(out))
 
 
 def _ankle_range(r: _Reader, t: dict, path: str):

@@ -45,7 +45,7 @@ import numpy as np
 from jaxwalk import params as JP
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
-from tuning import scenarios as SC
+from tuning import scenarios as MIX
 from tuning.job import Job
 from tuning.space import SearchSpace
 
@@ -316,7 +316,7 @@ def _optional(module: str, name: str):
     return fn if callable(fn) else None
 
 
-def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key, picks: dict, out_dir: Path,
+def replay_rollouts(job: Job, params: JP.Params, scenarios: MIX.ScenarioSet, key, picks: dict, out_dir: Path,
                     say: Callable = print) -> dict:
     """REPLAY HOOK: rerun recordings of the chosen held-out rollouts of the tuned gains.
 
@@ -329,7 +329,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
+    request = _replay_request(picks, key, MIX.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
     if importlib.util.find_spec("rerun") is None:
         # a GPU box without rerun-sdk (its wheel is ~170 MB): skip the logged re-run here (a second
         # compilation) and leave the request; `jaxwalk replay DIR` renders it where rerun is installed
@@ -345,7 +345,8 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
                 if _accepts(fn, "progress") else {}
             if job.servo != "spring":
                 kw["servo"] = job.servo
-            kw["sole"] = job.sole
+            if job.sole != "rubber":  # record_rollouts' default
+                kw["sole"] = job.sole
             res = fn(params, scenarios, key, request["rollouts"], out_dir, controller=job.controller, robot=job.robot,
                      **kw)
             return {"method": f"{module}.record_rollouts", "result": str(res)}
@@ -746,7 +747,7 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
                  "train_key": [float(x) for x in res.best_key]},
         "exported": exported,
         "heldout": {"seed": h.seed, "rollouts_per_scenario": h.rollouts, "n_rollouts": scen_h.n_rollouts,
-                    "scenarios": SC.describe(scen_h), "bootstrap_resamples": N_BOOT, "candidates": rows},
+                    "scenarios": MIX.describe(scen_h), "bootstrap_resamples": N_BOOT, "candidates": rows},
         "replay": {"picks": picks, "method": "pending"}, "export": export_info,
         "history": [{"generation": r["generation"] + 1, **{k: r[k] for k in ("score_best", "score_mean", "n_valid")}}
                     for r in res.history],
@@ -840,7 +841,7 @@ def render_replay(run_dir) -> dict:
         params = EX.load_params(run_dir / "export")
     else:  # the export was refused (export range, stability onset): the candidate from the report
         params = run_params(run_dir).params
-    entries = tuple(SC.entry_from_dict(e) for e in req["scenarios"])
+    entries = tuple(MIX.entry_from_dict(e) for e in req["scenarios"])
     import jax.numpy as jnp
 
     key = jnp.asarray(np.asarray(req["key"], np.uint32))
@@ -850,8 +851,10 @@ def render_replay(run_dir) -> dict:
         if _accepts(sim.record_rollouts, "progress") else {}
     if req.get("servo", "spring") != "spring":
         kw["servo"] = req["servo"]
-    kw["sole"] = req.get("sole", "rigid")  # requests written before the rubber sole ran on the rigid one
-    path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
+    sole = req.get("sole", "rigid")  # requests written before the rubber sole ran on the rigid one
+    if sole != "rubber":  # record_rollouts' default
+        kw["sole"] = sole
+    path, out = sim.record_rollouts(params, MIX.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
     ok = np.asarray(out.success, bool)
     mismatch = {lab: {"run": bool(req["picks"][lab]["ok"]), "replay": bool(ok[j])}

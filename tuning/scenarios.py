@@ -17,7 +17,8 @@ the ankle servos' stiffness range on top of ``model_errors``
 (:attr:`jaxwalk.randomize.ModelSpec.ankle_kp_scale`). :class:`ScenarioSet` is what the
 evaluator receives: the entries in order, ``rollouts`` noise seeds each, so a candidate has
 ``R = sum(rollouts)`` rollouts laid out scenario-major (rollout ``r`` belongs to scenario
-``rollout_scenario()[r]``).
+``rollout_scenario()[r]``). :meth:`ScenarioSet.rollout_entries` hands it to the library
+(:func:`jaxwalk.sim.evaluate`) as ``(scenario name, WorldSpec, rollouts)`` entries.
 
 This module imports only NumPy (and :mod:`jaxwalk.scenarios`, NumPy too); :func:`world_spec`
 imports :mod:`jaxwalk.randomize` (JAX) lazily.
@@ -29,15 +30,15 @@ from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
+from jaxwalk import scenarios as SC
+
 LEVELS = ("none", "thesis")
 DISTRIBUTIONS = ("sensor", "model_errors", "terrain_error", "pushes")
 
 
 def catalogue() -> dict:
     """The scenario library (:data:`jaxwalk.scenarios.SCENARIOS`): name -> ScenarioDef."""
-    from jaxwalk import scenarios as JS
-
-    return JS.SCENARIOS
+    return SC.SCENARIOS
 
 
 class ScenarioEntry(NamedTuple):
@@ -77,22 +78,21 @@ class ScenarioSet(NamedTuple):
         """The same mix with ``n`` rollouts per scenario (the held-out evaluation)."""
         return ScenarioSet(tuple(e._replace(rollouts=int(n)) for e in self.entries))
 
+    def rollout_entries(self) -> list:
+        """``[(scenario name, WorldSpec, rollouts), ...]``: the mix as the library's rollout entries
+        (:func:`jaxwalk.sim.build_rollouts`, :func:`jaxwalk.sim.evaluate`); imports JAX (:func:`world_spec`)."""
+        return [(e.name, world_spec(e), e.rollouts) for e in self.entries]
+
 
 def world_spec(entry: ScenarioEntry):
-    """:class:`jaxwalk.randomize.WorldSpec` of an entry: each distribution from the thesis spec
-    (``"thesis"``) or the all-off spec (``"none"``). The terrain the plan was made for comes from
-    the scenario (``jaxwalk.scenarios.get(name).terrain()``); ``terrain_error`` only decides whether
-    the physics sees it perturbed (+-2 cm heights, +-1 cm position)."""
-    from jaxwalk import randomize as RZ
+    """:class:`jaxwalk.randomize.WorldSpec` of an entry (:func:`jaxwalk.randomize.level_spec` of its
+    levels): each distribution from the thesis spec (``"thesis"``) or the all-off spec (``"none"``).
+    The terrain the plan was made for comes from the scenario (``jaxwalk.scenarios.get(name).terrain()``);
+    ``terrain_error`` only decides whether the physics sees it perturbed (+-2 cm heights, +-1 cm position)."""
+    from jaxwalk import randomize as RZ  # JAX boundary: importing tuning loads no JAX (randomize does)
 
-    thesis, none = RZ.default_spec(), RZ.none_spec()
-    pick = lambda level, field: getattr(thesis if level == "thesis" else none, field)  # noqa: E731
-    terr = thesis.terrain if entry.terrain_error == "thesis" else none.terrain
-    model = pick(entry.model_errors, "model")
-    if entry.ankle_kp_scale is not None:
-        model = model._replace(ankle_kp_scale=tuple(float(a) for a in entry.ankle_kp_scale))
-    return RZ.WorldSpec(sensor=pick(entry.sensor, "sensor"), model=model,
-                        terrain=terr, pushes=pick(entry.pushes, "pushes"))
+    return RZ.level_spec(sensor=entry.sensor, model_errors=entry.model_errors, terrain_error=entry.terrain_error,
+                         pushes=entry.pushes, ankle_kp_scale=entry.ankle_kp_scale)
 
 
 def entry_from_dict(d: dict) -> ScenarioEntry:
