@@ -55,8 +55,7 @@ def sim_evaluator(job: Job) -> Callable:
 
     chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
-    # servo and sole only where they differ from sim.evaluate's defaults ("spring", "rubber")
-    sv = ({} if job.servo == "spring" else {"servo": job.servo}) | ({} if job.sole == "rubber" else {"sole": job.sole})
+    sv = {"servo": job.servo, "sole": job.sole}
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:
