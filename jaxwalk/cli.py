@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from jaxwalk import servo as SV
+from jaxwalk.types import CONTROLLERS, NOISE_LEVELS, GaitVariant
 
 COMPILE_NOTICE = "compiling the closed loop (first call, ~1 min on CPU; less when the JAX cache has it)"
 _WARP_LINES = ("Failed to import warp", "Failed to import mujoco_warp")
@@ -192,7 +193,7 @@ def _cmd_scenarios(args) -> int:
     print(f"{'scenario':16} description")
     for name, s in SC.SCENARIOS.items():
         print(f"{name:16} {s.description}")
-    print(f"controllers: {', '.join(SC.CONTROLLERS)}; noise: {', '.join(SC.NOISE)}")
+    print(f"controllers: {', '.join(CONTROLLERS)}; noise: {', '.join(NOISE_LEVELS)}")
     return 0
 
 
@@ -397,13 +398,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_scenarios)
     p = sub.add_parser("simulate", help="closed-loop MJX rollouts of a scenario; summary table, --json, --rrd")
     p.add_argument("scenario")
-    p.add_argument("--controller", default="robotis", choices=("open_loop", "robotis", "thesis"))
-    p.add_argument("--noise", default="none", choices=("none", "thesis"))
+    p.add_argument("--controller", default="robotis", choices=CONTROLLERS)
+    p.add_argument("--noise", default="none", choices=NOISE_LEVELS)
     p.add_argument("--servo", default=SV.DEFAULT_SERVO, choices=SV.SERVO_MODELS,
                    help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
     p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")
-    p.add_argument("--gait", default=None, choices=("robotis", "thesis"),
+    p.add_argument("--gait", default=None, choices=[v.value for v in GaitVariant],
                    help="GPG variant (default: robotis for the robotis controller, thesis otherwise)")
     p.add_argument("--batch", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
@@ -419,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="export a built-in preset instead: robotis (OPC) or thesis_start (E.7 gains + starting guesses)")
     p.add_argument("--format", default="jaxwalk", choices=("jaxwalk", "robotis", "dynparam"))
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--kind", choices=("robotis", "thesis", "open_loop"), help="controller (default: from the file)")
+    p.add_argument("--kind", choices=CONTROLLERS, help="controller (default: from the file)")
     p.add_argument("--job", help="provenance: tuning job")
     p.add_argument("--score", type=float, help="provenance: held-out score")
     p.add_argument("--force", action="store_true",

@@ -54,11 +54,11 @@ import yaml
 
 from jaxwalk import limits as L
 from jaxwalk import params as P
+from jaxwalk.types import CONTROLLERS, Controller
 
 SCHEMA = "jaxwalk.params"
 SCHEMA_VERSION = 1
 FORMATS = ("jaxwalk", "robotis", "dynparam")
-KINDS = ("robotis", "thesis", "open_loop")
 JAXWALK_FILE = "jaxwalk_params.yaml"
 BALANCE_FILE = "balance_param.yaml"
 JOINT_FILE = "joint_feedback_gain.yaml"
@@ -183,8 +183,8 @@ def check_exportable(params: P.Params, fmt: str, kind: str = "robotis", force: b
     :class:`StabilityError` for a gain above its onset's refusal threshold unless ``force``."""
     if fmt not in FORMATS:
         raise ExportError(f"unknown export format {fmt!r}; expected one of {FORMATS}")
-    if kind not in KINDS:
-        raise ExportError(f"unknown controller kind {kind!r}; expected one of {KINDS}")
+    if kind not in CONTROLLERS:
+        raise ExportError(f"unknown controller kind {kind!r}; expected one of {CONTROLLERS}")
     try:
         P.validate(params)
         L.check_export_ranges(params)
@@ -314,8 +314,8 @@ def render(params: P.Params, fmt: str = "jaxwalk", kind: str = "robotis", proven
             groups.setdefault(g, {})[f] = {"value": _leaf_value(v), "unit": m.unit, "lower": float(m.lower),
                                            "upper": float(m.upper), "description": m.description}
         si = {k: {"value": v, "unit": u} for k, (v, u) in robot_to_si(params.balance, _f(params.common.dt)).items()}
-        doc = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "controller": kind, "provenance": prov,
-               "parameters": groups, "si_view_of_balance": si}
+        doc = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "controller": Controller(kind).value,
+               "provenance": prov, "parameters": groups, "si_view_of_balance": si}
         return {JAXWALK_FILE: _header(prov, "jaxwalk parameter file") + _dump(doc)}
     jf = _header(prov, "joint_feedback_gain.yaml: JointFeedBackGain (24 keys, rad/rad, D per 8 ms sample)")
     files = {JOINT_FILE: jf + _dump(P.joint_feedback_yaml(params), flow=False)}
@@ -452,8 +452,8 @@ def _params_from_jaxwalk(path: Path, doc) -> Exported:
     if ver != SCHEMA_VERSION:
         raise ExportError(f"{path}: unknown schema_version {ver!r}; this jaxwalk reads version {SCHEMA_VERSION}")
     kind = doc.get("controller")
-    if kind not in KINDS:
-        raise ExportError(f"{path}: controller = {kind!r}; expected one of {KINDS}")
+    if kind not in CONTROLLERS:
+        raise ExportError(f"{path}: controller = {kind!r}; expected one of {CONTROLLERS}")
     groups = doc.get("parameters")
     if not isinstance(groups, dict):
         raise ExportError(f"{path}: 'parameters' must be a map of parameter groups")

@@ -2,9 +2,11 @@
 
 Every gain, cut-off, threshold and limit of the balance controllers (:mod:`jaxwalk.balance`) is a
 leaf of :class:`Params` (nested ``NamedTuple``s of floats / small arrays), so a parameter set can
-be ``jax.vmap``-ed, differentiated, searched and exported. Per-leaf metadata (:data:`METADATA`,
-:func:`leaf_meta`) gives the unit, a safe lower/upper bound, a description and, where one exists,
-the ROBOTIS YAML key with its conversion ``yaml_value = leaf * yaml_scale``.
+be ``jax.vmap``-ed, differentiated, searched and exported. Each leaf's facts are written once, in its
+field's annotation (``Annotated[Leaf, LeafMeta(...)]``): the unit, a safe lower/upper bound, a
+description, the ROBOTIS YAML key where one exists (with its conversion ``yaml_value = leaf *
+yaml_scale``), the source of an assumed value and the shape; :data:`METADATA` and
+:func:`leaf_meta` read them from there.
 
 Units. Leaves are SI (m, rad, N, s, Hz) except the 30 ``BalanceParam`` gains (``Params.balance``),
 which are kept **exactly as the ROBOTIS walking module interprets them** so that the ``robotis``
@@ -35,7 +37,7 @@ This module imports only NumPy (the robot runtime imports it).
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import Annotated, Any, NamedTuple, get_type_hints
 
 import numpy as np
 
@@ -44,49 +46,95 @@ ROBOTIS_MASS = 42.533  # kg, calcTotalMass(0) of the ROBOTIS kinematics (ROBOTIS
 JOHNNY5_MASS = 48.5  # kg, measured mass of Johnny #5 (thesis Table E.2)
 
 
+# --------------------------------------------------------------------------------------------- leaf facts
+class LeafMeta(NamedTuple):
+    """The facts of one parameter leaf, written once in its field's annotation (``Annotated[Leaf, LeafMeta(...)]``)."""
+
+    unit: str
+    lower: float  # safe bound (validate); the export ranges are jaxwalk.limits'
+    upper: float
+    description: str
+    yaml_key: Any = None  # ROBOTIS YAML key: a str, a tuple of 12 str for the joint arrays, FIELD_KEY, or None
+    yaml_scale: float = 1.0  # yaml_value = leaf * yaml_scale
+    source: str = ""  # "assumption: why" for values no source gives (the thesis or ROBOTIS otherwise)
+    shape: tuple = ()  # the leaf's shape; every leaf is float (float64 on the host, float32 in batched rollouts)
+
+
+Leaf = Any  # a parameter leaf: a float or a float array of LeafMeta.shape
+FIELD_KEY = "<field name>"  # LeafMeta.yaml_key: the ROBOTIS key is the field's own name (BalanceParam.msg)
+
+
+def _joint_keys(kind: str) -> tuple:
+    from_names = ("hip_y", "hip_r", "hip_p", "kn_p", "an_p", "an_r")
+    return tuple(f"{s}_leg_{j}_{kind}_gain" for s in ("r", "l") for j in from_names)
+
+
 # --------------------------------------------------------------------------------------------- trees
 class Common(NamedTuple):
     """Constants shared by every block."""
 
-    mass: Any = ROBOTIS_MASS  # kg, total mass used by the controller (F_des = -m a, -m g; eq. 6.5)
-    gravity: Any = 9.8  # m/s^2, ROBOTIS uses 9.8
-    dt: Any = 0.008  # s, control period T_s (TIME_UNIT)
-    pitch_torque_uses_roll_gains: Any = 1.0  # 1: ROBOTIS bug (§5.6), 0: pitch-torque PD uses its own gains
+    # F_des = -m a, -m g (eq. 6.5)
+    mass: Annotated[Leaf, LeafMeta("kg", 20.0, 80.0, "total mass used by the controller (ROBOTIS 42.533, "
+                                   "Johnny #5 48.5)")] = ROBOTIS_MASS
+    gravity: Annotated[Leaf, LeafMeta("m/s^2", 9.7, 9.9, "gravity used by the controller (ROBOTIS 9.8)")] = 9.8
+    dt: Annotated[Leaf, LeafMeta("s", 0.001, 0.02, "control period T_s")] = 0.008  # TIME_UNIT
+    # 0: the pitch-torque PD uses its own gains
+    pitch_torque_uses_roll_gains: Annotated[Leaf, LeafMeta(
+        "1", 0.0, 1.0, "1: ROBOTIS bug, pitch-torque PD uses the roll-torque gains (§5.6)")] = 1.0
+
+
+_LPF = "first-order low-pass cut-off (eq. 4.1-4.3); <= 0: no filtering"
 
 
 class BalanceParam(NamedTuple):
     """The 30 fields of ROBOTIS ``BalanceParam.msg`` = ``balance_param.yaml`` keys, robot units."""
 
-    cob_x_offset_m: Any = 0.0
-    cob_y_offset_m: Any = 0.0
-    hip_roll_swap_angle_rad: Any = 0.0
-    foot_roll_gyro_p_gain: Any = 0.0
-    foot_roll_gyro_d_gain: Any = 0.0
-    foot_pitch_gyro_p_gain: Any = 0.0
-    foot_pitch_gyro_d_gain: Any = 0.0
-    foot_roll_angle_p_gain: Any = 0.0
-    foot_roll_angle_d_gain: Any = 0.0
-    foot_pitch_angle_p_gain: Any = 0.0
-    foot_pitch_angle_d_gain: Any = 0.0
-    foot_x_force_p_gain: Any = 0.0
-    foot_x_force_d_gain: Any = 0.0
-    foot_y_force_p_gain: Any = 0.0
-    foot_y_force_d_gain: Any = 0.0
-    foot_z_force_p_gain: Any = 0.0
-    foot_z_force_d_gain: Any = 0.0
-    foot_roll_torque_p_gain: Any = 0.0
-    foot_roll_torque_d_gain: Any = 0.0
-    foot_pitch_torque_p_gain: Any = 0.0
-    foot_pitch_torque_d_gain: Any = 0.0
-    roll_gyro_cut_off_frequency: Any = 1.0
-    pitch_gyro_cut_off_frequency: Any = 1.0
-    roll_angle_cut_off_frequency: Any = 1.0
-    pitch_angle_cut_off_frequency: Any = 1.0
-    foot_x_force_cut_off_frequency: Any = 1.0
-    foot_y_force_cut_off_frequency: Any = 1.0
-    foot_z_force_cut_off_frequency: Any = 1.0
-    foot_roll_torque_cut_off_frequency: Any = 1.0
-    foot_pitch_torque_cut_off_frequency: Any = 1.0
+    cob_x_offset_m: Annotated[Leaf, LeafMeta(
+        "m", -0.1, 0.1, "constant CoB x shift in the robot frame", FIELD_KEY)] = 0.0
+    cob_y_offset_m: Annotated[Leaf, LeafMeta("m", -0.1, 0.1, "constant CoB y shift", FIELD_KEY)] = 0.0
+    hip_roll_swap_angle_rad: Annotated[Leaf, LeafMeta(
+        "rad", 0.0, 0.05, "peak hip-roll feedforward after IK in SSP (§4)", FIELD_KEY)] = 0.0
+    foot_roll_gyro_p_gain: Annotated[Leaf, LeafMeta(
+        "x(-0.1) rad/(rad/s)", 0.0, 2.0, "foot roll from roll rate (eq. 4.5)", FIELD_KEY)] = 0.0
+    foot_roll_gyro_d_gain: Annotated[Leaf, LeafMeta(
+        "x(-0.1) rad/(rad/s) per sample", 0.0, 2.0, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_pitch_gyro_p_gain: Annotated[Leaf, LeafMeta(
+        "x(-0.1) rad/(rad/s)", 0.0, 2.0, "foot pitch from pitch rate (eq. 4.5)", FIELD_KEY)] = 0.0
+    foot_pitch_gyro_d_gain: Annotated[Leaf, LeafMeta(
+        "x(-0.1) rad/(rad/s) per sample", 0.0, 2.0, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_roll_angle_p_gain: Annotated[Leaf, LeafMeta(
+        "x(-1) rad/rad", 0.0, 2.0, "foot roll from IMU roll (eq. 4.4)", FIELD_KEY)] = 0.0
+    foot_roll_angle_d_gain: Annotated[Leaf, LeafMeta(
+        "x(-1) rad/rad per sample", 0.0, 2.0, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_pitch_angle_p_gain: Annotated[Leaf, LeafMeta(
+        "x(-1) rad/rad", 0.0, 2.0, "foot pitch from IMU pitch (eq. 4.4)", FIELD_KEY)] = 0.0
+    foot_pitch_angle_d_gain: Annotated[Leaf, LeafMeta(
+        "x(-1) rad/rad per sample", 0.0, 2.0, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_x_force_p_gain: Annotated[Leaf, LeafMeta(
+        "mm/N", 0.0, 0.1, "foot x from Fx error (x0.001 -> m/N)", FIELD_KEY)] = 0.0
+    foot_x_force_d_gain: Annotated[Leaf, LeafMeta("mm/N per sample", 0.0, 0.1, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_y_force_p_gain: Annotated[Leaf, LeafMeta(
+        "mm/N", 0.0, 0.1, "foot y from Fy error (x0.001 -> m/N)", FIELD_KEY)] = 0.0
+    foot_y_force_d_gain: Annotated[Leaf, LeafMeta("mm/N per sample", 0.0, 0.1, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_z_force_p_gain: Annotated[Leaf, LeafMeta(
+        "mm/N", 0.0, 0.1, "foot z from Fz error (x0.001 -> m/N)", FIELD_KEY)] = 0.0
+    foot_z_force_d_gain: Annotated[Leaf, LeafMeta("mm/N per sample", 0.0, 0.1, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_roll_torque_p_gain: Annotated[Leaf, LeafMeta(
+        "rad/(N m)", 0.0, 0.1, "foot roll from Tx (CoP to the sole origin)", FIELD_KEY)] = 0.0
+    foot_roll_torque_d_gain: Annotated[Leaf, LeafMeta("rad/(N m) per sample", 0.0, 0.1, "per-cycle D", FIELD_KEY)] = 0.0
+    foot_pitch_torque_p_gain: Annotated[Leaf, LeafMeta(
+        "rad/(N m)", 0.0, 0.1, "foot pitch from Ty (CoP to the sole origin)", FIELD_KEY)] = 0.0
+    foot_pitch_torque_d_gain: Annotated[Leaf, LeafMeta(
+        "rad/(N m) per sample", 0.0, 0.1, "per-cycle D", FIELD_KEY)] = 0.0
+    roll_gyro_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    pitch_gyro_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    roll_angle_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    pitch_angle_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    foot_x_force_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    foot_y_force_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    foot_z_force_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    foot_roll_torque_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
+    foot_pitch_torque_cut_off_frequency: Annotated[Leaf, LeafMeta("Hz", 0.0, 50.0, _LPF, FIELD_KEY)] = 1.0
 
 
 class BalanceOffset(NamedTuple):
@@ -96,17 +144,26 @@ class BalanceOffset(NamedTuple):
     0 -> 1 deg -> 0 over the SSP window (deg per deg).
     """
 
-    r_leg_to_body_roll_gain: Any = 0.0  # used while the left foot supports (phases 2, 3)
-    l_leg_to_body_roll_gain: Any = 0.0  # used while the right foot supports (phases 6, 7)
-    r_leg_to_body_pitch_gain: Any = 0.0
-    l_leg_to_body_pitch_gain: Any = 0.0
+    # used while the left foot supports (phases 2, 3)
+    r_leg_to_body_roll_gain: Annotated[Leaf, LeafMeta(
+        "deg/deg", -5.0, 5.0, "desired roll feedforward, left support", FIELD_KEY)] = 0.0
+    # used while the right foot supports (phases 6, 7)
+    l_leg_to_body_roll_gain: Annotated[Leaf, LeafMeta(
+        "deg/deg", -5.0, 5.0, "desired roll feedforward, right support", FIELD_KEY)] = 0.0
+    r_leg_to_body_pitch_gain: Annotated[Leaf, LeafMeta(
+        "deg/deg", -5.0, 5.0, "desired pitch feedforward, left support", FIELD_KEY)] = 0.0
+    l_leg_to_body_pitch_gain: Annotated[Leaf, LeafMeta(
+        "deg/deg", -5.0, 5.0, "desired pitch feedforward, right support", FIELD_KEY)] = 0.0
 
 
 class JointFeedback(NamedTuple):
-    """Joint feedback after IK (Table E.5, ROBOTIS_STACK §1.2), ROBOTIS joint order, rad/rad."""
+    """Joint feedback after IK (Table E.5, ROBOTIS_STACK §1.2), ROBOTIS joint order:
+    ``q_cmd = q_ik + P e + D (e - e_prev)``, ``e = q_ik - q_meas``."""
 
-    p: Any = np.zeros(12)  # q_cmd = q_ik + P e + D (e - e_prev), e = q_ik - q_meas
-    d: Any = np.zeros(12)  # per 8 ms sample
+    p: Annotated[Leaf, LeafMeta("rad/rad", 0.0, 3.0, "joint feedback P after IK (Table E.5)", _joint_keys("p"),
+                                shape=(12,))] = np.zeros(12)
+    d: Annotated[Leaf, LeafMeta("rad/rad per sample", 0.0, 3.0, "joint feedback D (per sample)", _joint_keys("d"),
+                                shape=(12,))] = np.zeros(12)  # per 8 ms sample
 
 
 class FTCalibration(NamedTuple):
@@ -120,69 +177,101 @@ class FTCalibration(NamedTuple):
     ROBOTIS targets expect.
     """
 
-    air_r: Any = np.zeros(6)
-    air_l: Any = np.zeros(6)
-    gnd_r: Any = np.array([0.0, 0.0, 0.5 * ROBOTIS_MASS * 9.8, 0.0, 0.0, 0.0])
-    gnd_l: Any = np.array([0.0, 0.0, 0.5 * ROBOTIS_MASS * 9.8, 0.0, 0.0, 0.0])
-    force_clip: Any = 2000.0  # N, |F| clip in the walking module process()
-    torque_clip: Any = 300.0  # N m
+    air_r: Annotated[Leaf, LeafMeta("N, N m", -3000.0, 3000.0, "right F/T reading in the air (eq. 6.3)",
+                                    "ft_right_foot_air", shape=(6,))] = np.zeros(6)
+    air_l: Annotated[Leaf, LeafMeta("N, N m", -3000.0, 3000.0, "left F/T reading in the air", "ft_left_foot_air",
+                                    shape=(6,))] = np.zeros(6)
+    gnd_r: Annotated[Leaf, LeafMeta("N, N m", -3000.0, 3000.0, "right F/T reading standing (eq. 6.5)",
+                                    "ft_right_foot_gnd", shape=(6,))] = np.array([0.0, 0.0, 0.5 * ROBOTIS_MASS * 9.8,
+                                                                                  0.0, 0.0, 0.0])
+    gnd_l: Annotated[Leaf, LeafMeta("N, N m", -3000.0, 3000.0, "left F/T reading standing", "ft_left_foot_gnd",
+                                    shape=(6,))] = np.array([0.0, 0.0, 0.5 * ROBOTIS_MASS * 9.8, 0.0, 0.0, 0.0])
+    # in the walking module's process()
+    force_clip: Annotated[Leaf, LeafMeta("N", 100.0, 5000.0, "|F| clip of the scaled forces")] = 2000.0
+    torque_clip: Annotated[Leaf, LeafMeta("N m", 10.0, 1000.0, "|T| clip of the scaled torques")] = 300.0
 
 
 class Saturation(NamedTuple):
     """Saturation of the BC corrections (Sec. 4.3.1, Table E.9; ROBOTIS §5.3)."""
 
-    cob_xyz: Any = 0.05  # m (ROBOTIS clamps y, z with the x limit; equal anyway)
-    cob_rp: Any = 15.0 * DEG  # rad
-    foot_xy: Any = 0.05  # m
-    foot_z: Any = 0.05  # m
-    foot_rp: Any = 15.0 * DEG  # rad (foot yaw correction is always 0)
+    # ROBOTIS clamps y, z with the x limit; equal anyway
+    cob_xyz: Annotated[Leaf, LeafMeta("m", 0.0, 0.1, "CoB position correction limit (Table E.9)")] = 0.05
+    cob_rp: Annotated[Leaf, LeafMeta("rad", 0.0, 0.3, "CoB roll/pitch correction limit")] = 15.0 * DEG
+    foot_xy: Annotated[Leaf, LeafMeta("m", 0.0, 0.1, "foot x/y correction limit (Table E.9)")] = 0.05
+    foot_z: Annotated[Leaf, LeafMeta("m", 0.0, 0.1, "foot z correction limit")] = 0.05
+    # the foot yaw correction is always 0
+    foot_rp: Annotated[Leaf, LeafMeta("rad", 0.0, 0.3, "foot roll/pitch correction limit")] = 15.0 * DEG
 
 
 class Thesis(NamedTuple):
     """The new controllers of thesis Sec. 4.2 (Table E.8), SI units, continuous-time D.
 
     Table E.8 lists only controller types; the thesis never tuned these loops (Sec. 6.4.3). Every
-    number marked **assumption** is a jaxwalk starting guess for the search, not a thesis value.
+    value whose ``source`` is an **assumption** is a jaxwalk starting guess for the search, not a
+    thesis value (:func:`assumptions`).
     """
 
-    landing_threshold: Any = -150.0  # N, detector -> true below (Sec. 4.2.1)
-    swinging_threshold: Any = -50.0  # N, detector -> false above (Sec. 4.2.1)
-    # assumption: a short RAISING window (the thesis names the phase, Table 4.1, without a length)
-    raising_duration: Any = 0.1  # s, RAISING_* phase at the start of the SSP
-    # assumption: the LANDING phase spans the vertical approach, so its length is Delta T_appro (Table E.3)
-    landing_duration: Any = 0.16  # s, LANDING_* phase at the end of the SSP
-    imu_xy_correction: Any = 1.0  # 1: eq. 4.12 (x, y, z), 0: only z as eq. 4.6
-    # assumption: 2e-5 m/N moves a foot 4 mm for a 200 N disparity (half the weight), well inside the 0.03 m z limit
-    dsp_fz_p: Any = 2e-5  # m/N, DSP force-difference PD (eq. 4.15)
-    dsp_fz_d: Any = 0.0  # m s/N (assumption: P only to start)
-    impact_m: Any = 0.0  # N s^2/m, k_m of eq. 4.18 (Table E.8 type "damping": no mass term)
-    # assumption: k_d 4000 N s/m and k_p 40000 N/m, time constant k_d/k_p = 0.1 s; a 400 N error gives
-    # 1 cm of correction at rest. Table E.8 names the type "damping"; the spring term returns it to 0
-    impact_d: Any = 4000.0  # N s/m, k_d
-    impact_k: Any = 40000.0  # N/m, k_p
-    # assumption: the thesis says "a part of a sinusoidal function" without its length; 0.1 s
-    impact_ramp_time: Any = 0.1  # s, quarter-sine from the measured Fz at impact to the weight (Sec. 4.2.3)
-    landing_offset_enable: Any = 1.0  # 1: early landing stops the vertical motion (Delta z_offset)
-    # assumption: the thesis returns the corrections "during the SSP" (Sec. 4.2.3); 0.4 s is half the 0.8 s SSP
-    z_return_time: Any = 0.4  # s, quintic return of the vertical corrections to zero (Sec. 4.2.3)
-    # assumption: 0.05 m/m; the rocking study measures sway onset near 0.015 on the stiff ankle (README)
-    zmp_p: Any = 0.05  # m/m, ZMP control PD on the CoB x, y (Sec. 4.2.6)
-    zmp_d: Any = 0.0  # s (assumption: P only to start)
-    use_r_ft: Any = 0.0  # 1: add r_ft x F (eq. 4.20-4.21); the thesis neglects it
-    r_ft: Any = 0.0275  # m, F/T centre above the sole (eq. 4.21)
-    cob_roll_offset: Any = 0.0  # rad, Table E.6
-    cob_pitch_offset: Any = 0.0  # rad
+    landing_threshold: Annotated[Leaf, LeafMeta(
+        "N", -500.0, -20.0, "landing detector true below (Sec. 4.2.1)")] = -150.0
+    swinging_threshold: Annotated[Leaf, LeafMeta("N", -300.0, 0.0, "landing detector false above")] = -50.0
+    # the RAISING_* phase at the start of the SSP
+    raising_duration: Annotated[Leaf, LeafMeta(
+        "s", 0.0, 0.4, "RAISING phase length at SSP start",
+        source="assumption: Table 4.1 names the RAISING phase without a length; a short window")] = 0.1
+    # the LANDING_* phase at the end of the SSP
+    landing_duration: Annotated[Leaf, LeafMeta(
+        "s", 0.0, 0.4, "LANDING phase length at SSP end",
+        source="assumption: the LANDING phase spans the vertical approach, Delta T_appro (Table E.3)")] = 0.16
+    imu_xy_correction: Annotated[Leaf, LeafMeta(
+        "1", 0.0, 1.0, "1: x/y/z IMU foot correction (eq. 4.12), 0: z only (4.6)")] = 1.0
+    dsp_fz_p: Annotated[Leaf, LeafMeta(
+        "m/N", 0.0, 1e-3, "DSP force-difference PD P (eq. 4.15)",
+        source="assumption: 4 mm per 200 N disparity (half the weight), well inside the 0.03 m z limit "
+               "(Table E.8 gives the type only)")] = 2e-5
+    dsp_fz_d: Annotated[Leaf, LeafMeta("m s/N", 0.0, 1e-4, "DSP force-difference PD D",
+                                       source="assumption: P only to start (Table E.8 gives the type only)")] = 0.0
+    # Table E.8 type "damping": no mass term
+    impact_m: Annotated[Leaf, LeafMeta("N s^2/m", 0.0, 1e4, "impact reducer k_m (eq. 4.18)")] = 0.0
+    impact_d: Annotated[Leaf, LeafMeta(
+        "N s/m", 0.0, 1e5, "impact reducer k_d",
+        source="assumption: k_d/k_p = 0.1 s, 1 cm per 400 N at rest (Table E.8: type 'damping' only)")] = 4000.0
+    impact_k: Annotated[Leaf, LeafMeta(
+        "N/m", 0.0, 1e6, "impact reducer k_p",
+        source="assumption: see impact_d; the spring term returns the correction to 0")] = 40000.0
+    # a quarter sine from the measured Fz at the impact to the weight
+    impact_ramp_time: Annotated[Leaf, LeafMeta(
+        "s", 0.008, 1.0, "sinusoidal ramp of the desired force after impact",
+        source="assumption: 'a part of a sinusoidal function' (Sec. 4.2.3) without a length")] = 0.1
+    # 1: an early landing stops the vertical motion
+    landing_offset_enable: Annotated[Leaf, LeafMeta("1", 0.0, 1.0, "early-landing offset Delta z_offset on/off")] = 1.0
+    z_return_time: Annotated[Leaf, LeafMeta(
+        "s", 0.008, 2.0, "quintic return of the vertical corrections to zero",
+        source="assumption: half the 0.8 s SSP ('during the SSP', Sec. 4.2.3)")] = 0.4
+    # the rocking study measures the sway onset near 0.015 on the stiff ankle (README)
+    zmp_p: Annotated[Leaf, LeafMeta(
+        "m/m", 0.0, 1.0, "ZMP control P on the CoB (Sec. 4.2.6)",
+        source="assumption: a starting guess (Sec. 4.2.6 gives the type only; sway onset ~0.015 on the stiff "
+               "ankle)")] = 0.05
+    zmp_d: Annotated[Leaf, LeafMeta("s", 0.0, 0.5, "ZMP control D", source="assumption: P only to start")] = 0.0
+    # the thesis neglects it (eq. 4.21)
+    use_r_ft: Annotated[Leaf, LeafMeta("1", 0.0, 1.0, "1: include r_ft x F in the torques (eq. 4.20)")] = 0.0
+    r_ft: Annotated[Leaf, LeafMeta("m", 0.0, 0.1, "F/T centre above the sole (eq. 4.21)")] = 0.0275
+    cob_roll_offset: Annotated[Leaf, LeafMeta("rad", -0.1, 0.1, "CoB roll offset (Table E.6)")] = 0.0
+    cob_pitch_offset: Annotated[Leaf, LeafMeta("rad", -0.1, 0.1, "CoB pitch offset (Table E.6)")] = 0.0
 
 
 class Safety(NamedTuple):
     """Safety features (Sec. 4.3.2-4.3.3). A stop holds the last command."""
 
-    fall_angle: Any = 0.23  # rad, |roll| or |pitch| beyond -> fall (Sec. 4.3.2)
-    # assumption: the thesis gives no period (Sec. 4.3.3); 0.2 s = 25 control cycles, above the IMU's
-    # sample-and-hold and the F/T dropouts of the fault model, well below a fall (~0.5 s)
-    freeze_time: Any = 0.2  # s, IMU or an F/T sensor unchanged this long -> communication breakdown
-    fall_enable: Any = 1.0
-    comm_enable: Any = 1.0
+    # |roll| or |pitch| beyond it: a fall
+    fall_angle: Annotated[Leaf, LeafMeta("rad", 0.05, 1.0, "fall detection threshold (Sec. 4.3.2)")] = 0.23
+    # the IMU or an F/T sensor unchanged this long: a communication breakdown
+    freeze_time: Annotated[Leaf, LeafMeta(
+        "s", 0.0, 5.0, "frozen-sensor period for a comm breakdown (Sec. 4.3.3)",
+        source="assumption: no period in Sec. 4.3.3; 25 control cycles, above the IMU's sample-and-hold and the "
+               "F/T dropouts of the fault model, well below a fall (~0.5 s)")] = 0.2
+    fall_enable: Annotated[Leaf, LeafMeta("1", 0.0, 1.0, "fall detection stops the robot")] = 1.0
+    comm_enable: Annotated[Leaf, LeafMeta("1", 0.0, 1.0, "comm-breakdown detection stops the robot")] = 1.0
 
 
 class Params(NamedTuple):
@@ -283,101 +372,16 @@ def default_params(preset: str = "robotis") -> Params:
 
 
 # --------------------------------------------------------------------------------------------- metadata
-class LeafMeta(NamedTuple):
-    unit: str
-    lower: float
-    upper: float
-    description: str
-    yaml_key: Any = None  # str, or a tuple of 12 str for the joint arrays, or None
-    yaml_scale: float = 1.0  # yaml_value = leaf * yaml_scale
-    source: str = ""  # "assumption: why" for values no source gives (see the field comments for the rest)
+def _metadata() -> dict:
+    out = {}
+    for g, group in get_type_hints(Params).items():
+        for f, hint in get_type_hints(group, include_extras=True).items():
+            meta = next(m for m in hint.__metadata__ if isinstance(m, LeafMeta))
+            out[(g, f)] = meta._replace(yaml_key=f) if meta.yaml_key == FIELD_KEY else meta
+    return out
 
 
-def _bp_meta() -> dict:
-    m = {
-        "cob_x_offset_m": LeafMeta("m", -0.1, 0.1, "constant CoB x shift in the robot frame"),
-        "cob_y_offset_m": LeafMeta("m", -0.1, 0.1, "constant CoB y shift"),
-        "hip_roll_swap_angle_rad": LeafMeta("rad", 0.0, 0.05, "peak hip-roll feedforward after IK in SSP (§4)"),
-    }
-    for ax in ("roll", "pitch"):
-        m[f"foot_{ax}_gyro_p_gain"] = LeafMeta("x(-0.1) rad/(rad/s)", 0.0, 2.0, f"foot {ax} from {ax} rate (eq. 4.5)")
-        m[f"foot_{ax}_gyro_d_gain"] = LeafMeta("x(-0.1) rad/(rad/s) per sample", 0.0, 2.0, "per-cycle D")
-        m[f"foot_{ax}_angle_p_gain"] = LeafMeta("x(-1) rad/rad", 0.0, 2.0, f"foot {ax} from IMU {ax} (eq. 4.4)")
-        m[f"foot_{ax}_angle_d_gain"] = LeafMeta("x(-1) rad/rad per sample", 0.0, 2.0, "per-cycle D")
-    for ax in ("x", "y", "z"):
-        m[f"foot_{ax}_force_p_gain"] = LeafMeta("mm/N", 0.0, 0.1, f"foot {ax} from F{ax} error (x0.001 -> m/N)")
-        m[f"foot_{ax}_force_d_gain"] = LeafMeta("mm/N per sample", 0.0, 0.1, "per-cycle D")
-    for ax, t in (("roll", "Tx"), ("pitch", "Ty")):
-        m[f"foot_{ax}_torque_p_gain"] = LeafMeta("rad/(N m)", 0.0, 0.1, f"foot {ax} from {t} (CoP to the sole origin)")
-        m[f"foot_{ax}_torque_d_gain"] = LeafMeta("rad/(N m) per sample", 0.0, 0.1, "per-cycle D")
-    for k in _BP_KEYS[21:]:
-        m[k] = LeafMeta("Hz", 0.0, 50.0, "first-order low-pass cut-off (eq. 4.1-4.3); <= 0: no filtering")
-    return {("balance", k): v._replace(yaml_key=k) for k, v in m.items()}
-
-
-def _joint_keys(kind: str) -> tuple:
-    from_names = ("hip_y", "hip_r", "hip_p", "kn_p", "an_p", "an_r")
-    return tuple(f"{s}_leg_{j}_{kind}_gain" for s in ("r", "l") for j in from_names)
-
-
-METADATA: dict = {
-    ("common", "mass"): LeafMeta("kg", 20.0, 80.0, "total mass used by the controller (ROBOTIS 42.533, Johnny #5 48.5)"),
-    ("common", "gravity"): LeafMeta("m/s^2", 9.7, 9.9, "gravity used by the controller (ROBOTIS 9.8)"),
-    ("common", "dt"): LeafMeta("s", 0.001, 0.02, "control period T_s"),
-    ("common", "pitch_torque_uses_roll_gains"): LeafMeta("1", 0.0, 1.0, "1: ROBOTIS bug, pitch-torque PD uses the roll-torque gains (§5.6)"),
-    **_bp_meta(),
-    ("balance_offset", "r_leg_to_body_roll_gain"): LeafMeta("deg/deg", -5.0, 5.0, "desired roll feedforward, left support", "r_leg_to_body_roll_gain"),
-    ("balance_offset", "l_leg_to_body_roll_gain"): LeafMeta("deg/deg", -5.0, 5.0, "desired roll feedforward, right support", "l_leg_to_body_roll_gain"),
-    ("balance_offset", "r_leg_to_body_pitch_gain"): LeafMeta("deg/deg", -5.0, 5.0, "desired pitch feedforward, left support", "r_leg_to_body_pitch_gain"),
-    ("balance_offset", "l_leg_to_body_pitch_gain"): LeafMeta("deg/deg", -5.0, 5.0, "desired pitch feedforward, right support", "l_leg_to_body_pitch_gain"),
-    ("joint_feedback", "p"): LeafMeta("rad/rad", 0.0, 3.0, "joint feedback P after IK (Table E.5)", _joint_keys("p")),
-    ("joint_feedback", "d"): LeafMeta("rad/rad per sample", 0.0, 3.0, "joint feedback D (per sample)", _joint_keys("d")),
-    ("ft_calibration", "air_r"): LeafMeta("N, N m", -3000.0, 3000.0, "right F/T reading in the air (eq. 6.3)", "ft_right_foot_air"),
-    ("ft_calibration", "air_l"): LeafMeta("N, N m", -3000.0, 3000.0, "left F/T reading in the air", "ft_left_foot_air"),
-    ("ft_calibration", "gnd_r"): LeafMeta("N, N m", -3000.0, 3000.0, "right F/T reading standing (eq. 6.5)", "ft_right_foot_gnd"),
-    ("ft_calibration", "gnd_l"): LeafMeta("N, N m", -3000.0, 3000.0, "left F/T reading standing", "ft_left_foot_gnd"),
-    ("ft_calibration", "force_clip"): LeafMeta("N", 100.0, 5000.0, "|F| clip of the scaled forces"),
-    ("ft_calibration", "torque_clip"): LeafMeta("N m", 10.0, 1000.0, "|T| clip of the scaled torques"),
-    ("saturation", "cob_xyz"): LeafMeta("m", 0.0, 0.1, "CoB position correction limit (Table E.9)"),
-    ("saturation", "cob_rp"): LeafMeta("rad", 0.0, 0.3, "CoB roll/pitch correction limit"),
-    ("saturation", "foot_xy"): LeafMeta("m", 0.0, 0.1, "foot x/y correction limit (Table E.9)"),
-    ("saturation", "foot_z"): LeafMeta("m", 0.0, 0.1, "foot z correction limit"),
-    ("saturation", "foot_rp"): LeafMeta("rad", 0.0, 0.3, "foot roll/pitch correction limit"),
-    ("thesis", "landing_threshold"): LeafMeta("N", -500.0, -20.0, "landing detector true below (Sec. 4.2.1)"),
-    ("thesis", "swinging_threshold"): LeafMeta("N", -300.0, 0.0, "landing detector false above"),
-    ("thesis", "raising_duration"): LeafMeta("s", 0.0, 0.4, "RAISING phase length at SSP start",
-        source="assumption: Table 4.1 names the RAISING phase without a length"),
-    ("thesis", "landing_duration"): LeafMeta("s", 0.0, 0.4, "LANDING phase length at SSP end",
-        source="assumption: the LANDING phase spans the vertical approach, Delta T_appro (Table E.3)"),
-    ("thesis", "imu_xy_correction"): LeafMeta("1", 0.0, 1.0, "1: x/y/z IMU foot correction (eq. 4.12), 0: z only (4.6)"),
-    ("thesis", "dsp_fz_p"): LeafMeta("m/N", 0.0, 1e-3, "DSP force-difference PD P (eq. 4.15)",
-        source="assumption: 4 mm per 200 N disparity, inside the 0.03 m z limit (Table E.8 gives the type only)"),
-    ("thesis", "dsp_fz_d"): LeafMeta("m s/N", 0.0, 1e-4, "DSP force-difference PD D",
-        source="assumption: P only to start (Table E.8 gives the type only)"),
-    ("thesis", "impact_m"): LeafMeta("N s^2/m", 0.0, 1e4, "impact reducer k_m (eq. 4.18)"),
-    ("thesis", "impact_d"): LeafMeta("N s/m", 0.0, 1e5, "impact reducer k_d",
-        source="assumption: k_d/k_p = 0.1 s, 1 cm per 400 N at rest (Table E.8: type 'damping' only)"),
-    ("thesis", "impact_k"): LeafMeta("N/m", 0.0, 1e6, "impact reducer k_p",
-        source="assumption: see impact_d; the spring term returns the correction to 0"),
-    ("thesis", "impact_ramp_time"): LeafMeta("s", 0.008, 1.0, "sinusoidal ramp of the desired force after impact",
-        source="assumption: 'a part of a sinusoidal function' (Sec. 4.2.3) without a length"),
-    ("thesis", "landing_offset_enable"): LeafMeta("1", 0.0, 1.0, "early-landing offset Delta z_offset on/off"),
-    ("thesis", "z_return_time"): LeafMeta("s", 0.008, 2.0, "quintic return of the vertical corrections to zero",
-        source="assumption: half the 0.8 s SSP ('during the SSP', Sec. 4.2.3)"),
-    ("thesis", "zmp_p"): LeafMeta("m/m", 0.0, 1.0, "ZMP control P on the CoB (Sec. 4.2.6)",
-        source="assumption: a starting guess (Sec. 4.2.6 gives the type only; sway onset ~0.015 on the stiff ankle)"),
-    ("thesis", "zmp_d"): LeafMeta("s", 0.0, 0.5, "ZMP control D",
-        source="assumption: P only to start"),
-    ("thesis", "use_r_ft"): LeafMeta("1", 0.0, 1.0, "1: include r_ft x F in the torques (eq. 4.20)"),
-    ("thesis", "r_ft"): LeafMeta("m", 0.0, 0.1, "F/T centre above the sole (eq. 4.21)"),
-    ("thesis", "cob_roll_offset"): LeafMeta("rad", -0.1, 0.1, "CoB roll offset (Table E.6)"),
-    ("thesis", "cob_pitch_offset"): LeafMeta("rad", -0.1, 0.1, "CoB pitch offset (Table E.6)"),
-    ("safety", "fall_angle"): LeafMeta("rad", 0.05, 1.0, "fall detection threshold (Sec. 4.3.2)"),
-    ("safety", "freeze_time"): LeafMeta("s", 0.0, 5.0, "frozen-sensor period for a comm breakdown (Sec. 4.3.3)",
-        source="assumption: no period in Sec. 4.3.3; 25 control cycles, above the IMU hold and F/T dropouts"),
-    ("safety", "fall_enable"): LeafMeta("1", 0.0, 1.0, "fall detection stops the robot"),
-    ("safety", "comm_enable"): LeafMeta("1", 0.0, 1.0, "comm-breakdown detection stops the robot"),
-}
+METADATA: dict = _metadata()  # {(group, field): LeafMeta}, read from the fields' annotations
 
 
 def assumptions() -> dict:

@@ -44,6 +44,7 @@ import numpy as np
 
 from jaxwalk import sensors as S
 from jaxwalk import terrain as T
+from jaxwalk.types import NOISE_LEVELS, Noise
 from jaxwalk.xp import namespace
 
 Array = Any
@@ -55,7 +56,6 @@ N_LEG_JOINTS = 12
 ANKLE_JOINTS = (4, 5, 10, 11)  # r/l an_p, an_r in jaxwalk.kinematics.LEG_JOINTS order
 ANKLE_KP_SCALE_MAX = 4.0
 CONTACT_GEOM_PREFIXES = ("floor", "terrain_", "r_sole_", "l_sole_")
-LEVELS = ("none", "thesis")  # level of a distribution in :func:`level_spec`
 
 
 # ---------------------------------------------------------------------------- records
@@ -206,9 +206,10 @@ def none_spec(terrain: TerrainSpec = TerrainSpec(height_error=0.0, x_error=0.0))
                      pushes=PushSpec(prob=0.0))
 
 
-def level_spec(sensor: str = "none", model_errors: str = "none", terrain_error: str = "none",
-               pushes: str = "none", ankle_kp_scale: Optional[Range] = None) -> WorldSpec:
-    """A WorldSpec with each distribution at a level of :data:`LEVELS`: ``"thesis"`` takes it from
+def level_spec(sensor: Noise | str = Noise.NONE, model_errors: Noise | str = Noise.NONE,
+               terrain_error: Noise | str = Noise.NONE, pushes: Noise | str = Noise.NONE,
+               ankle_kp_scale: Optional[Range] = None) -> WorldSpec:
+    """A WorldSpec with each distribution at a :class:`jaxwalk.types.Noise` level: ``"thesis"`` takes it from
     :func:`default_spec` (the thesis magnitudes), ``"none"`` from :func:`none_spec` (off).
 
     ``terrain_error`` decides only whether the physics sees the planned terrain perturbed (+-2 cm
@@ -216,11 +217,11 @@ def level_spec(sensor: str = "none", model_errors: str = "none", terrain_error: 
     widens the ankle servos' stiffness range on top of ``model_errors``
     (:attr:`ModelSpec.ankle_kp_scale`)."""
     levels = dict(sensor=sensor, model_errors=model_errors, terrain_error=terrain_error, pushes=pushes)
-    bad = {k: v for k, v in levels.items() if v not in LEVELS}
+    bad = {k: v for k, v in levels.items() if v not in NOISE_LEVELS}
     if bad:
-        raise ValueError(f"levels {bad}: expected one of {LEVELS}")
+        raise ValueError(f"levels {bad}: expected one of {NOISE_LEVELS}")
     thesis, none = default_spec(), none_spec()
-    pick = lambda level: thesis if level == "thesis" else none  # noqa: E731
+    pick = lambda level: thesis if level == Noise.THESIS else none  # noqa: E731
     model = pick(model_errors).model
     if ankle_kp_scale is not None:
         model = model._replace(ankle_kp_scale=tuple(float(a) for a in ankle_kp_scale))

@@ -15,9 +15,6 @@ import numpy as np
 from jaxwalk import gait
 from jaxwalk import terrain as T
 
-NOISE = ("none", "thesis")
-CONTROLLERS = ("open_loop", "robotis", "thesis")
-
 
 class ScenarioDef(NamedTuple):
     name: str

@@ -36,7 +36,7 @@ from jaxwalk import scenarios as SC
 from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_OVERLOAD, FAIL_SAFETY_STOP,
                              TIP_MARGIN, Outcome)
 from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
-from jaxwalk.types import LEFT_SWING, RIGHT_SWING
+from jaxwalk.types import CONTROLLERS, LEFT_SWING, NOISE_LEVELS, RIGHT_SWING, Controller, Noise
 
 DT = 0.008
 SERVOS = SV.SERVO_MODELS  # "spring" and jaxwalk.servo.VARIANTS
@@ -48,7 +48,7 @@ SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WID
 class SimConfig:
     """Static configuration of a batch of rollouts (hashable: a jit static argument)."""
 
-    controller: str = "robotis"  # "open_loop" | "robotis" | "thesis"
+    controller: Controller = Controller.ROBOTIS  # a string is taken as its Controller
     gait: gait.GaitConfig = gait.GaitConfig(variant="robotis")
     n_ticks: int = 1
     n_substeps: int = 4  # 2 ms physics steps per 8 ms tick
@@ -70,8 +70,9 @@ class SimConfig:
         return int(round(self.startup / DT))
 
     def __post_init__(self):
-        if self.controller not in SC.CONTROLLERS:
-            raise ValueError(f"controller={self.controller!r}: expected one of {SC.CONTROLLERS}")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller={self.controller!r}: expected one of {CONTROLLERS}")
+        object.__setattr__(self, "controller", Controller(self.controller))
         if self.n_ticks < 1 or self.n_substeps < 1:
             raise ValueError(f"n_ticks={self.n_ticks}, n_substeps={self.n_substeps}: both must be >= 1")
         if self.servo not in SERVOS:
@@ -420,12 +421,12 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     return RolloutInputs(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
 
 
-def noise_spec(noise: str):
+def noise_spec(noise: Noise | str):
     """The WorldSpec of a noise level: ``"none"`` (all faults off) or ``"thesis"`` (thesis magnitudes)."""
     from jaxwalk import randomize
 
-    if noise not in SC.NOISE:
-        raise ValueError(f"noise={noise!r}: expected one of {SC.NOISE}")
+    if noise not in NOISE_LEVELS:
+        raise ValueError(f"noise={noise!r}: expected one of {NOISE_LEVELS}")
     return randomize.none_spec() if noise == "none" else randomize.default_spec()
 
 

@@ -5,16 +5,126 @@ same structures flow through the batched simulator and the NumPy runtime. SI uni
 rad, poses as position (3,) + roll/pitch/yaw (3,) with ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
 Frames follow thesis Sec. 3.3 / 6.2.1: ``S_robot`` is the walking frame (horizontal, at the
 feet middle, x forward, z up); foot poses are of the sole ("end") frame.
+
+The modes of the library are ``str`` enums here, in one place (as MJX's ``types.py``): a member
+equals, hashes and formats as its plain string, so job files, CLI choices, parameter files and
+static ``jit`` arguments keep working with ``"robotis"``, and every API accepts the plain string
+(``Controller(kind)`` checks it). Writers that need the exact ``str`` type (``yaml.safe_dump``) take
+``.value``.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+import enum
+from typing import Annotated, Any, NamedTuple, get_type_hints
 
 Array = Any
 
+
+# --------------------------------------------------------------------------------------------- shapes
+class ArraySpec(NamedTuple):
+    """Shape and dtype of a state or diagnostics leaf, read from its annotation (:func:`array_specs`)."""
+
+    shape: tuple
+    dtype: str  # "float": the rollout's float dtype (float32 batched, float64 in NumPy), "int32" or "bool"
+
+
+class _Leaf:
+    dtype = ""
+
+    def __class_getitem__(cls, shape):
+        return Annotated[Array, ArraySpec(shape if isinstance(shape, tuple) else (shape,), cls.dtype)]
+
+
+class Float(_Leaf):
+    """``Float[2, 5]``: a float array of shape (2, 5); ``Float[()]`` a scalar (jaxtyping's notation)."""
+
+    dtype = "float"
+
+
+class Int32(_Leaf):
+    """``Int32[2]``: an int32 array of shape (2,)."""
+
+    dtype = "int32"
+
+
+class Bool(_Leaf):
+    """``Bool[()]``: a bool scalar."""
+
+    dtype = "bool"
+
+
+def array_specs(cls) -> dict:
+    """``{field: ArraySpec}`` of a NamedTuple annotated with :class:`Float` / :class:`Int32` / :class:`Bool`
+    (fields of another type, e.g. a nested state, are left out)."""
+    hints = get_type_hints(cls, include_extras=True)
+    return {f: next(m for m in h.__metadata__ if isinstance(m, ArraySpec)) for f, h in hints.items()
+            if hasattr(h, "__metadata__") and any(isinstance(m, ArraySpec) for m in h.__metadata__)}
+
 # moving_foot codes (ROBOTIS StepData: STANDING, RIGHT_FOOT_SWING, LEFT_FOOT_SWING)
 STANDING, RIGHT_SWING, LEFT_SWING = 0, 1, 2
+
+
+# --------------------------------------------------------------------------------------------- modes
+class Controller(enum.StrEnum):
+    """Balance controller kind (:func:`jaxwalk.balance.step`, ``SimConfig.controller``, export files, jobs)."""
+
+    ROBOTIS = "robotis"  # the ROBOTIS walking module's balance control, the robot's today (ROBOTIS_STACK §5)
+    THESIS = "thesis"  # the thesis' redesign (Ch. 4)
+    OPEN_LOOP = "open_loop"  # the references plus the manual CoB offset; safety monitored, never stopping
+
+
+class Noise(enum.StrEnum):
+    """Level of a fault / model-error distribution (:func:`jaxwalk.randomize.level_spec`, ``--noise``)."""
+
+    NONE = "none"  # off: nominal model, ideal sensors, the terrain as planned, no pushes
+    THESIS = "thesis"  # the thesis' magnitudes (:func:`jaxwalk.randomize.default_spec`)
+
+
+class GaitVariant(enum.StrEnum):
+    """Gait pattern generator (``GaitConfig.variant``): the defaults of the options below."""
+
+    ROBOTIS = "robotis"  # ROBOTIS_STACK §2-§4
+    THESIS = "thesis"  # thesis Ch. 3
+
+
+class PreviewWeighting(enum.StrEnum):
+    """Weighting of the ZMP preview controller's cost (``GaitConfig.weighting``, eq. 2.12)."""
+
+    ROBOTIS = "robotis"
+    KAJITA = "kajita"
+
+
+class ZmpReference(enum.StrEnum):
+    """ZMP reference of the GPG (``GaitConfig.zmp_reference``)."""
+
+    ROBOTIS = "robotis"  # piecewise constant on the support foot (both variants)
+    LINEAR_DSP = "linear_dsp"  # foot to foot linearly in the DSP (Sun et al., thesis Sec. 2.3.1): an option
+
+
+class SwingTrajectory(enum.StrEnum):
+    """Swing-foot trajectory (``GaitConfig.swing``)."""
+
+    ROBOTIS = "robotis"  # quintics + foot_z_swap
+    IMPROVED = "improved"  # thesis Sec. 3.4.2: vertical landing, bypass points
+
+
+class VerticalMotion(enum.StrEnum):
+    """Vertical CoB motion (``GaitConfig.vertical``)."""
+
+    CONSTANT = "constant"  # ROBOTIS: constant body height + body_z_swap
+    VIRTUAL_SLOPE = "virtual_slope"  # thesis Sec. 3.5.2
+
+
+class RobotFrame(enum.StrEnum):
+    """Origin of S_robot (``GaitConfig.robot_frame``)."""
+
+    THESIS = "thesis"  # thesis 6.2.1: feet middle, CoB height without swap
+    ROBOTIS = "robotis"  # at the CoB, with the swap
+
+
+CONTROLLERS = tuple(c.value for c in Controller)  # ("robotis", "thesis", "open_loop"): choices, messages
+NOISE_LEVELS = tuple(n.value for n in Noise)  # ("none", "thesis")
 
 
 class GaitReference(NamedTuple):
@@ -46,7 +156,8 @@ class GaitReference(NamedTuple):
     next_ssp_start: Array  # s, ssp_start of the next step
     vs_normal: Array  # (3,) unit normal of the current Virtual Slope (thesis Sec. 3.5.2), same frame as the poses
     infeasible: Array  # bool: the plan or a swing trajectory could not be realised (thesis 3.4.2)
-    robot_pos: Array = None  # (3,) origin of S_robot (thesis 6.2.1: feet middle, CoB height without swap), same frame as the poses
+    # (3,) origin of S_robot (thesis 6.2.1: feet middle, CoB height without swap), same frame as the poses
+    robot_pos: Array = None
 
 
 class Measurements(NamedTuple):

@@ -25,9 +25,10 @@ from jaxwalk import metrics as M
 from jaxwalk import params as JP
 from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.limits import export_range
+from jaxwalk.types import Controller
 from tuning import scenarios as MIX
 
-CONTROLLERS = ("robotis", "thesis")
+CONTROLLERS = (Controller.ROBOTIS.value, Controller.THESIS.value)  # the controllers a job tunes
 ROBOTS = ("nominal", "johnny5")
 SCALES = ("linear", "log")
 MODES = ("lexicographic", "weighted")

@@ -31,8 +31,9 @@ from typing import NamedTuple, Optional, Tuple
 import numpy as np
 
 from jaxwalk import scenarios as SC
+from jaxwalk.types import NOISE_LEVELS
 
-LEVELS = ("none", "thesis")
+LEVELS = NOISE_LEVELS  # a distribution's level (jaxwalk.types.Noise)
 DISTRIBUTIONS = ("sensor", "model_errors", "terrain_error", "pushes")
 
 

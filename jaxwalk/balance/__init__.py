@@ -11,8 +11,7 @@ Two controllers behind one interface, plus an open-loop pass-through::
 package does not import JAX.
 """
 
-from jaxwalk.balance.controller import (KINDS, ControllerState, control_tick, hip_yaw_ok,  # noqa: F401
-                                        init_state, step)
+from jaxwalk.balance.controller import ControllerState, control_tick, hip_yaw_ok, init_state, step  # noqa: F401
 from jaxwalk.balance.core import BalanceState, Diagnostics  # noqa: F401
 from jaxwalk.balance.phases import (LANDING_STATUS_NAMES, ROBOTIS_PHASE_NAMES,  # noqa: F401
                                     THESIS_PHASE_NAMES)

@@ -1,7 +1,7 @@
 """One interface for the balance controllers and the whole per-tick path to the joint commands.
 
-``step(state, ref, meas, params, kind)`` with ``kind`` in ``"robotis" | "thesis" | "open_loop"``
-(a static Python string: pass it with ``functools.partial`` or ``static_argnames`` under ``jit``)
+``step(state, ref, meas, params, kind)`` with ``kind`` a :class:`jaxwalk.types.Controller` or its string
+``"robotis" | "thesis" | "open_loop"`` (static: pass it with ``functools.partial`` or ``static_argnames`` under ``jit``)
 returns ``(state, corrected ref, Diagnostics)``; ``control_tick`` adds the leg IK
 (:func:`jaxwalk.kinematics.legs_ik`), the ROBOTIS hip-roll swap and the joint feedback (Table E.5)
 and returns the 12 joint position commands. Everything is pure, fixed-shape and written against
@@ -14,14 +14,14 @@ from typing import NamedTuple
 
 from jaxwalk.balance import robotis as _robotis
 from jaxwalk.balance import thesis as _thesis
-from jaxwalk.balance.core import BalanceState, Diagnostics, init_balance_state, poses_of
+from jaxwalk.balance.core import BalanceState, diagnostics, init_balance_state, poses_of
 from jaxwalk.balance.joint_feedback import hip_roll_swap, joint_feedback
 from jaxwalk.balance.safety import safety_update
 from jaxwalk.kinematics import initial_pose_angles, legs_ik_rel_c
 from jaxwalk.rotation import rpy_to_matrix
+from jaxwalk.types import CONTROLLERS, Controller
 from jaxwalk.xp import as_int32, fast_namespace, logical_not, stack_as
 
-KINDS = ("robotis", "thesis", "open_loop")
 MAX_HIP_YAW = 30.0 * 3.141592653589793 / 180.0  # rad, ROBOTIS IK guard (§1.5)
 
 
@@ -32,9 +32,10 @@ class ControllerState(NamedTuple):
     ik_fail_count: object  # int32, ticks whose IK failed (command held)
 
 
-def _check_kind(kind):
-    if kind not in KINDS:
-        raise ValueError(f"unknown controller kind {kind!r}; expected one of {KINDS}")
+def _check_kind(kind) -> Controller:
+    if kind not in CONTROLLERS:
+        raise ValueError(f"unknown controller kind {kind!r}; expected one of {CONTROLLERS}")
+    return Controller(kind)
 
 
 def init_state(params, ref=None, meas=None, q0=None, xp=None, dtype=None) -> ControllerState:
@@ -72,27 +73,23 @@ def _open_loop(state: BalanceState, ref, meas, params):
     ref = ref._replace(cob_pos=ref.cob_pos + cob_adj[0:3])
     sf, fall, comm, _ = safety_update(state.safety, meas, roll, pitch, params.safety._replace(
         fall_enable=0.0 * params.safety.fall_enable, comm_enable=0.0 * params.safety.comm_enable), params.common.dt)
-    f = xp.zeros((), dtype=bool)
     z6 = xp.zeros(6, dtype=ref.rf_pos.dtype)
-    diag = Diagnostics(
-        phase=xp.zeros((), dtype=xp.int32), robotis_phase=xp.zeros((), dtype=xp.int32),
-        f_des=xp.zeros((2, 3), dtype=z6.dtype), ft=state.ft_f, imu=state.imu_f, cob_adj=cob_adj, rf_adj=z6, lf_adj=z6,
-        saturated=f, landing_detect=state.landing.detect, landing_status=state.landing.status, dsp_active=f,
-        zmp_est=state.zmp_est, zmp_ok=f, fall=f, comm_break=comm, stopped=f, first_step=f, last_step=f,
-        ik_ok=xp.ones(2, dtype=bool), ik_hold=f)
+    diag = diagnostics(xp, state, phase=xp.zeros((), dtype=xp.int32), robotis_phase=xp.zeros((), dtype=xp.int32),
+                       f_des=xp.zeros((2, 3), dtype=z6.dtype), ft=state.ft_f, imu=state.imu_f, cob_adj=cob_adj,
+                       rf_adj=z6, lf_adj=z6, comm_break=comm)
     return state._replace(safety=sf, last_poses=poses_of(ref)), ref, diag
 
 
-def step(state: BalanceState, ref, meas, params, kind: str = "robotis"):
+def step(state: BalanceState, ref, meas, params, kind: Controller | str = Controller.ROBOTIS):
     """``step(state, references, measurements, params) -> (state, corrected poses, diagnostics)``.
 
     ``ref``: :class:`jaxwalk.types.GaitReference` in S_robot; ``meas``: :class:`jaxwalk.types.Measurements`;
     the corrected poses are returned as a ``GaitReference`` whose pose fields are replaced.
     """
-    _check_kind(kind)
-    if kind == "robotis":
+    kind = _check_kind(kind)
+    if kind is Controller.ROBOTIS:
         return _robotis.step(state, ref, meas, params)
-    if kind == "thesis":
+    if kind is Controller.THESIS:
         return _thesis.step(state, ref, meas, params)
     return _open_loop(state, ref, meas, params)
 
@@ -113,7 +110,7 @@ def _hip_yaw_ok_rel(r_rel_r, r_rel_l):
     return xp.stack([xp.abs(yr) <= MAX_HIP_YAW, xp.abs(yl) <= MAX_HIP_YAW])
 
 
-def control_tick(ctrl_state: ControllerState, ref, meas, params, kind: str = "robotis"):
+def control_tick(ctrl_state: ControllerState, ref, meas, params, kind: Controller | str = Controller.ROBOTIS):
     """Corrected poses -> leg IK -> hip-roll swap -> joint feedback -> 12 joint position commands.
 
     ``(ctrl_state, ref in S_robot, meas, params, kind) -> (ctrl_state, q_cmd (12,), Diagnostics)``.

@@ -9,58 +9,79 @@ from jaxwalk.balance.phases import LandingState, landing_init
 from jaxwalk.balance.preprocess import ft_scale_factor, ft_scaled_c, ft_to_robot_c, imu_roll_pitch_c
 from jaxwalk.balance.safety import SafetyState, safety_init
 from jaxwalk.rotation import matmul_c, matrix_components, matrix_to_rpy_c, rpy_to_matrix_c
+from jaxwalk.types import STANDING, Bool, Float, Int32
 from jaxwalk.xp import components, fast_namespace, stack_rows
 
 
 class BalanceState(NamedTuple):
-    """Controller state (fixed shapes; both controllers share one structure)."""
+    """Controller state (fixed shapes; both controllers share one structure). ``Float`` leaves take the
+    rollout's float dtype (float32 batched, float64 in the NumPy runtime)."""
 
-    imu_f: object  # (4,) filtered [gyro roll, gyro pitch, roll, pitch]
-    ft_f: object  # (2, 5) filtered S_robot-axes [Fx, Fy, Fz, Tx, Ty] of [right, left]
-    imu_e: object  # (4,) previous PD errors of the IMU loops
-    ft_e: object  # (2, 5) previous PD errors of the F/T loops
-    fz_traj: object  # (4,) ROBOTIS left-Fz blend [start, end, target, shift] (§5.5)
+    imu_f: Float[4]  # filtered [gyro roll, gyro pitch, roll, pitch]
+    ft_f: Float[2, 5]  # filtered S_robot-axes [Fx, Fy, Fz, Tx, Ty] of [right, left]
+    imu_e: Float[4]  # previous PD errors of the IMU loops
+    ft_e: Float[2, 5]  # previous PD errors of the F/T loops
+    fz_traj: Float[4]  # ROBOTIS left-Fz blend [start, end, target, shift] (§5.5)
     landing: LandingState  # thesis landing detector / statuses
-    phase_prev: object  # int32, thesis phase of the previous tick
-    f_impact: object  # (2,) filtered Fz at the last impact
-    f_end_impact: object  # (2,) Fz the landed foot is brought to, fixed at the impact (thesis.landing_weight)
-    z_land_rel: object  # (2,) reference z of the foot relative to the other foot at the impact
-    imp_z: object  # (2, 2) impact reducer outputs [z_{k-1}, z_{k-2}] per foot
-    dsp_active: object  # bool, DSP force-difference PD active
-    dsp_both: object  # bool, both detectors true since activation
-    dsp_e: object  # previous DSP PD error
-    live_prev: object  # (3,) last live vertical outputs [landing rf, landing lf, dsp]
-    active_prev: object  # (3,) bool
-    ret_z0: object  # (3,) quintic return start values
-    ret_t0: object  # (3,) quintic return start times
-    zmp_e: object  # (2,) previous ZMP error
-    zmp_est: object  # (3,) last valid ZMP estimate (S_robot)
+    phase_prev: Int32[()]  # thesis phase of the previous tick
+    f_impact: Float[2]  # N, filtered Fz at the last impact
+    f_end_impact: Float[2]  # N, Fz the landed foot is brought to, fixed at the impact (thesis.landing_weight)
+    z_land_rel: Float[2]  # m, reference z of the foot relative to the other foot at the impact
+    imp_z: Float[2, 2]  # m, impact reducer outputs [z_{k-1}, z_{k-2}] per foot
+    dsp_active: Bool[()]  # DSP force-difference PD active
+    dsp_both: Bool[()]  # both detectors true since activation
+    dsp_e: Float[()]  # previous DSP PD error
+    live_prev: Float[3]  # last live vertical outputs [landing rf, landing lf, dsp]
+    active_prev: Bool[3]
+    ret_z0: Float[3]  # quintic return start values
+    ret_t0: Float[3]  # s, quintic return start times
+    zmp_e: Float[2]  # previous ZMP error
+    zmp_est: Float[3]  # last valid ZMP estimate (S_robot)
     safety: SafetyState
-    last_poses: object  # (6, 3) last commanded [cob_pos, cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy]
+    last_poses: Float[6, 3]  # last commanded [cob_pos, cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy]
 
 
 class Diagnostics(NamedTuple):
-    phase: object  # int32, controller phase (ROBOTIS 0-8 or thesis Table 4.1 index)
-    robotis_phase: object  # int32
-    f_des: object  # (2, 3) desired foot forces [right, left]
-    ft: object  # (2, 5) filtered wrenches in S_robot axes
-    imu: object  # (4,) filtered [gyro roll, gyro pitch, roll, pitch]
-    cob_adj: object  # (6,) CoB correction after saturation
-    rf_adj: object  # (6,) right foot correction [dx, dy, dz, droll, dpitch, dyaw]
-    lf_adj: object  # (6,)
-    saturated: object  # bool, a correction hit its limit
-    landing_detect: object  # (2,) bool
-    landing_status: object  # (2,) int32
-    dsp_active: object  # bool
-    zmp_est: object  # (3,) S_robot
-    zmp_ok: object  # bool
-    fall: object  # bool
-    comm_break: object  # bool
-    stopped: object  # bool
-    first_step: object  # bool (Table 4.1)
-    last_step: object  # bool
-    ik_ok: object  # (2,) bool (filled by control_tick)
-    ik_hold: object  # bool, previous command held because IK failed (control_tick)
+    """What a controller did in one tick (logged, replayed). Built by :func:`diagnostics` only."""
+
+    phase: Int32[()]  # controller phase (ROBOTIS 0-8 or thesis Table 4.1 index)
+    robotis_phase: Int32[()]
+    f_des: Float[2, 3]  # N, desired foot forces [right, left]
+    ft: Float[2, 5]  # filtered wrenches in S_robot axes
+    imu: Float[4]  # filtered [gyro roll, gyro pitch, roll, pitch]
+    cob_adj: Float[6]  # CoB correction after saturation
+    rf_adj: Float[6]  # right foot correction [dx, dy, dz, droll, dpitch, dyaw]
+    lf_adj: Float[6]
+    saturated: Bool[()]  # a correction hit its limit
+    landing_detect: Bool[2]
+    landing_status: Int32[2]
+    dsp_active: Bool[()]
+    zmp_est: Float[3]  # S_robot
+    zmp_ok: Bool[()]
+    fall: Bool[()]
+    comm_break: Bool[()]
+    stopped: Bool[()]
+    first_step: Bool[()]  # Table 4.1
+    last_step: Bool[()]
+    ik_ok: Bool[2]  # filled by control_tick
+    ik_hold: Bool[()]  # previous command held because IK failed (control_tick)
+
+
+def diagnostics(xp, state: BalanceState, **fields) -> Diagnostics:
+    """The tick's :class:`Diagnostics`: ``fields`` as given, every other flag at rest (``False``;
+    ``ik_ok`` both ``True``, :func:`jaxwalk.balance.control_tick` fills it) and the landing statuses
+    and ZMP estimate from ``state``. The one place a Diagnostics is built; the controllers give at
+    least ``phase``, ``robotis_phase``, ``f_des``, ``ft``, ``imu`` and the three corrections."""
+    f = xp.zeros((), dtype=bool)
+    rest = dict(saturated=f, landing_detect=state.landing.detect, landing_status=state.landing.status, dsp_active=f,
+                zmp_est=state.zmp_est, zmp_ok=f, fall=f, comm_break=f, stopped=f, first_step=f, last_step=f,
+                ik_ok=xp.ones(2, dtype=bool), ik_hold=f)
+    return Diagnostics(**(rest | fields))
+
+
+def last_step(ref):
+    """The current step is the plan's last (the next one is STANDING)."""
+    return (ref.next_moving_foot == STANDING) & (ref.moving_foot != STANDING)
 
 
 def poses_of(ref):

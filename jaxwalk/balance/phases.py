@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from jaxwalk.balance.filters import wsigmoid_cycloid
-from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
+from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING, Bool, Float, Int32
 from jaxwalk.xp import as_int32, components, fast_namespace, logical_not, stack_as
 
 # ROBOTIS balancing phases (9 is declared but never assigned)
@@ -116,11 +116,11 @@ def thesis_phase(ref, raising_duration, landing_duration):
 
 
 class LandingState(NamedTuple):
-    detect: object  # (2,) bool, landing detector output [right, left]
-    status: object  # (2,) int32, landing status
-    lifted: object  # (2,) bool, the foot left the ground during its current swing
-    t_impact: object  # (2,) s, time of the last landing event
-    n_landings: object  # int32, landing events so far (First Step Boolean = none yet)
+    detect: Bool[2]  # landing detector output [right, left]
+    status: Int32[2]  # landing status
+    lifted: Bool[2]  # the foot left the ground during its current swing
+    t_impact: Float[2]  # s, time of the last landing event
+    n_landings: Int32[()]  # landing events so far (First Step Boolean = none yet)
 
 
 def landing_init(xp, dtype):

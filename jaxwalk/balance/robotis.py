@@ -19,14 +19,13 @@ Per tick (thesis Sec. 4.1, eq. 4.1-4.11):
 
 from __future__ import annotations
 
-from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment, filter_signals_c, foot_rotations,
-                                  ft_gains_c, imu_gains_c, saturate_stacked, sense_c, with_poses)
+from jaxwalk.balance.core import (BalanceState, apply_adjustment, diagnostics, filter_signals_c, foot_rotations,
+                                  ft_gains_c, imu_gains_c, last_step, saturate_stacked, sense_c, with_poses)
 from jaxwalk.balance.filters import pd, via_point_profile
 from jaxwalk.balance.phases import fz_traj_update, robotis_desired_forces, robotis_phase
 from jaxwalk.balance.safety import safety_update
 from jaxwalk.params import DEG
 from jaxwalk.rotation import rpy_to_matrix
-from jaxwalk.types import STANDING
 from jaxwalk.xp import components, entry, fast_namespace, stack_rows
 
 
@@ -164,13 +163,9 @@ def step(state: BalanceState, ref, meas, params):
 
     new = state._replace(imu_f=imu_f, ft_f=ft_f, imu_e=e_imu, ft_e=e_ft, fz_traj=traj, safety=sf,
                          last_poses=poses)
-    f = xp.zeros((), dtype=bool)
-    diag = Diagnostics(
-        phase=phase, robotis_phase=phase, f_des=f_des, ft=ft_f, imu=imu_f, cob_adj=cob_adj, rf_adj=rf_adj,
-        lf_adj=lf_adj, saturated=hit, landing_detect=state.landing.detect, landing_status=state.landing.status,
-        dsp_active=f, zmp_est=state.zmp_est, zmp_ok=f, fall=fall, comm_break=comm, stopped=stop,
-        first_step=f, last_step=(ref.next_moving_foot == STANDING) & (ref.moving_foot != STANDING),
-        ik_ok=xp.ones(2, dtype=bool), ik_hold=f)
+    diag = diagnostics(xp, state, phase=phase, robotis_phase=phase, f_des=f_des, ft=ft_f, imu=imu_f, cob_adj=cob_adj,
+                       rf_adj=rf_adj, lf_adj=lf_adj, saturated=hit, fall=fall, comm_break=comm, stopped=stop,
+                       last_step=last_step(ref))
     return new, with_poses(ref, poses), diag
 
 

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from jaxwalk.types import Bool, Float, Int32
 from jaxwalk.xp import components, fast_namespace, stack_as
 
 
 class SafetyState(NamedTuple):
-    imu_prev: object  # (7,) last raw IMU reading (quaternion + gyro)
-    ft_prev: object  # (12,) last raw F/T readings [right, left]
-    frozen_ticks: object  # (3,) int32: consecutive unchanged ticks of IMU, right F/T, left F/T
-    stopped: object  # bool, latched safety stop
+    imu_prev: Float[7]  # last raw IMU reading (quaternion + gyro)
+    ft_prev: Float[12]  # last raw F/T readings [right, left]
+    frozen_ticks: Int32[3]  # consecutive unchanged ticks of IMU, right F/T, left F/T
+    stopped: Bool[()]  # latched safety stop
 
 
 def safety_init(xp, dtype, meas=None):

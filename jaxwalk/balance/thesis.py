@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import math
 
-from jaxwalk.balance.core import (BalanceState, Diagnostics, apply_adjustment_c, filter_signals_c, foot_rotations,
-                                  ft_gains_c, saturate_stacked, sense_c, with_poses)
+from jaxwalk.balance.core import (BalanceState, apply_adjustment_c, diagnostics, filter_signals_c, foot_rotations,
+                                  ft_gains_c, last_step, saturate_stacked, sense_c, with_poses)
 from jaxwalk.balance.filters import min_jerk, pd
 from jaxwalk.balance.phases import (DSP_L_TO_MID, DSP_R_TO_MID, EARLY_LANDING, LATE_LANDING, fz_traj_update,
                                     landing_update, robotis_desired_forces, robotis_phase, thesis_phase)
@@ -316,11 +316,8 @@ def step(state: BalanceState, ref, meas, params):
         f_impact=f_imp, f_end_impact=f_end, z_land_rel=z_land_rel, imp_z=imp_z, dsp_active=dsp_active,
         dsp_both=dsp_both, dsp_e=e_dsp, live_prev=live, active_prev=active, ret_z0=ret_z0, ret_t0=ret_t0,
         zmp_e=e_zmp, zmp_est=zmp_est, safety=sf, last_poses=poses)
-    diag = Diagnostics(
-        phase=phase, robotis_phase=rphase, f_des=f_des, ft=ft_f, imu=imu_f, cob_adj=cob_adj, rf_adj=rf_adj,
-        lf_adj=lf_adj, saturated=hit, landing_detect=ls.detect, landing_status=ls.status,
-        dsp_active=dsp_active, zmp_est=zmp_est, zmp_ok=zmp_ok, fall=fall, comm_break=comm, stopped=stop,
-        first_step=ls.n_landings == 0,
-        last_step=(ref.next_moving_foot == STANDING) & (ref.moving_foot != STANDING),
-        ik_ok=xp.ones(2, dtype=bool), ik_hold=xp.zeros((), dtype=bool))
+    diag = diagnostics(xp, state, phase=phase, robotis_phase=rphase, f_des=f_des, ft=ft_f, imu=imu_f, cob_adj=cob_adj,
+                       rf_adj=rf_adj, lf_adj=lf_adj, saturated=hit, landing_detect=ls.detect, landing_status=ls.status,
+                       dsp_active=dsp_active, zmp_est=zmp_est, zmp_ok=zmp_ok, fall=fall, comm_break=comm, stopped=stop,
+                       first_step=ls.n_landings == 0, last_step=last_step(ref))
     return new, with_poses(ref, poses), diag

@@ -32,26 +32,28 @@ from jaxwalk.gait.footsteps import FootstepPlan, check_plan, plan_ticks, step_ti
 from jaxwalk.gait.virtual_slope import body_height, body_swap, virtual_slope_height
 from jaxwalk.gait.zmp_preview import preview_gains, preview_scan
 from jaxwalk.gait.zmp_reference import linear_dsp_zmp_ref, robotis_zmp_ref, step_index, zmp_waypoints
-from jaxwalk.types import STANDING, RIGHT_SWING, GaitReference
+from jaxwalk.types import (STANDING, RIGHT_SWING, GaitReference, GaitVariant, PreviewWeighting, RobotFrame,
+                           SwingTrajectory, VerticalMotion, ZmpReference)
 
 
 @dataclasses.dataclass(frozen=True)
 class GaitConfig:
-    """Gait options (static, hashable). ``None`` fields take the variant's default."""
+    """Gait options (static, hashable). ``None`` fields take the variant's default; the modes are
+    :mod:`jaxwalk.types` enums (or their strings; :meth:`resolved` checks them)."""
 
-    variant: str = "thesis"  # "robotis" | "thesis"
+    variant: GaitVariant = GaitVariant.THESIS
     h_com: Optional[float] = None  # m, preview-model CoM height (robotis 0.5, thesis 0.7)
     dt: float = 0.008  # s
     horizon: int = 200  # preview samples (1.6 s)
-    weighting: Optional[str] = None  # "robotis" | "kajita"
+    weighting: Optional[PreviewWeighting] = None  # robotis: "robotis", thesis: "kajita"
     q_e: float = 1.0
     r: float = 1e-6
     g: Optional[float] = None  # m/s^2 (robotis 9.8, thesis 9.81)
     # "robotis" (piecewise constant, both variants) | "linear_dsp" (foot to foot linearly in the DSP, as
     # Sun et al. in thesis Sec. 2.3.1; not the thesis' GPG: an option)
-    zmp_reference: Optional[str] = None
-    swing: Optional[str] = None  # "robotis" | "improved"
-    vertical: Optional[str] = None  # "constant" (robotis) | "virtual_slope" (thesis)
+    zmp_reference: Optional[ZmpReference] = None
+    swing: Optional[SwingTrajectory] = None  # robotis: "robotis", thesis: "improved"
+    vertical: Optional[VerticalMotion] = None  # robotis: "constant", thesis: "virtual_slope"
     cob_swap: bool = True  # add the body_z_swap motion (Sec. 3.5.1 / 6.2.1)
     body_z_swap: Optional[float] = None  # m, overrides the plan's dZ_cob on swing steps
     foot_z_swap: Optional[float] = None  # m, overrides the plan's swing_height (dZ_foot / dZ_min)
@@ -60,12 +62,12 @@ class GaitConfig:
     # balance_param.yaml's value, ROBOTIS_STACK §1.0, §1.5, §6.3; jaxwalk.balance.startup)
     cob_offset: Tuple[float, float] = (0.0, 0.0)
     zmp_foot_offset: Tuple[float, float] = (0.0, 0.0)  # m, thesis ZMP point in the foot frame (x, outward y)
-    robot_frame: str = "thesis"  # S_robot origin: "thesis" (6.2.1) | "robotis" (at the CoB with swap)
+    robot_frame: RobotFrame = RobotFrame.THESIS  # S_robot origin: "thesis" (6.2.1) | "robotis" (CoB with swap)
     swing_cfg: sw.SwingConfig = sw.SwingConfig()
     limits: PlanLimits = PlanLimits()
 
     def resolved(self) -> "GaitConfig":
-        if self.variant not in ("robotis", "thesis"):
+        if self.variant not in tuple(GaitVariant):
             raise ValueError(f"variant={self.variant!r}: must be 'robotis' or 'thesis'")
         rob = self.variant == "robotis"
         cfg = dataclasses.replace(
@@ -80,8 +82,9 @@ class GaitConfig:
         if cfg.zmp_reference == "thesis":
             raise ValueError("zmp_reference='thesis' was renamed 'linear_dsp' (the thesis GPG keeps the ROBOTIS "
                              "piecewise-constant reference, which both variants use by default)")
-        for name, allowed in (("zmp_reference", ("robotis", "linear_dsp")), ("swing", ("robotis", "improved")),
-                              ("vertical", ("constant", "virtual_slope")), ("robot_frame", ("thesis", "robotis"))):
+        for name, mode in (("zmp_reference", ZmpReference), ("swing", SwingTrajectory), ("vertical", VerticalMotion),
+                           ("robot_frame", RobotFrame)):
+            allowed = tuple(m.value for m in mode)
             if getattr(cfg, name) not in allowed:
                 raise ValueError(f"{name}={getattr(cfg, name)!r}: must be one of {allowed}")
         return cfg

@@ -36,11 +36,10 @@ import numpy as np
 
 from jaxwalk.balance import control_tick, init_state
 from jaxwalk.balance.startup import UPDATING_DURATION, blend_factor, startup_params
-from jaxwalk.balance.controller import KINDS
 from jaxwalk.gait.generator import GaitConfig, to_robot_frame
 from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.params import Params, as_arrays, validate
-from jaxwalk.types import GaitReference, Measurements
+from jaxwalk.types import CONTROLLERS, Controller, GaitReference, Measurements
 from jaxwalk.xp import python_scalars
 
 N_JOINTS = 12
@@ -92,10 +91,10 @@ def _split_ticks(ref: GaitReference) -> list:
 class Runtime:
     """One robot, real time, NumPy. See the module docstring."""
 
-    def __init__(self, params: Params, kind: str = "robotis", gait_config: Optional[GaitConfig] = None,
-                 safety: bool = True, startup: float = UPDATING_DURATION):
-        if kind not in KINDS:
-            raise ValueError(f"unknown controller kind {kind!r}; expected one of {KINDS}")
+    def __init__(self, params: Params, kind: Controller | str = Controller.ROBOTIS,
+                 gait_config: Optional[GaitConfig] = None, safety: bool = True, startup: float = UPDATING_DURATION):
+        if kind not in CONTROLLERS:
+            raise ValueError(f"unknown controller kind {kind!r}; expected one of {CONTROLLERS}")
         validate(params)
         if safety:
             params = params._replace(safety=params.safety._replace(fall_enable=1.0, comm_enable=1.0))
