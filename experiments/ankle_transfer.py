@@ -7,7 +7,7 @@ The README's rocking finding suggests the real ankle is <= 1/4 as stiff as the s
 errors as they are (ankle kp x U(0.8, 1.2)) and with the ankles alone at x U(lo, hi)
 (kv x sqrt, critical damping kept; every other draw identical, own random stream).
 
-    PYTHONPATH=. python experiments/ankle_transfer.py [--controller robotis] [--scenario default_gait]
+    python experiments/ankle_transfer.py [--controller robotis] [--scenario default_gait]
         [--rollouts 16] [--ankle 0.25,1.2] [--gains NAME=EXPORT_DIR ...] [--json OUT]
 
 Gain sets: the controller's preset, ``zero``, and each ``--gains`` export directory (default for
@@ -18,14 +18,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 TUNED = {"robotis": ROOT / "experiments/results/tuning/robotis_default_gait_h100/export",
          "thesis": ROOT / "experiments/results/tuning/thesis_stairs_h100/export"}
 

@@ -19,17 +19,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from jaxwalk.metrics import FAILURE_NAMES  # noqa: E402
+from jaxwalk.metrics import FAILURE_NAMES
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 
 
 def main(argv=None) -> int:

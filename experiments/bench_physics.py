@@ -3,7 +3,8 @@
 
 Each world starts in the ROBOTIS initial pose with a small random perturbation of the joint
 targets and the servos hold it (contacts active on all 8 sole spheres). MJX: ``jit(scan(vmap(step)))``
-of ``--steps`` steps, timed after a warm-up call (compile time reported separately). MuJoCo C:
+of ``--steps`` steps, timed after a warm-up call (compile time reported separately;
+:func:`jaxwalk.bench.mjx_throughput`). MuJoCo C:
 ``mujoco.rollout.rollout`` with one thread per host core.
 
     python experiments/bench_physics.py [--batches 1024,4096,16384] [--steps 500] [--json FILE]
@@ -18,71 +19,12 @@ import argparse
 import json
 import os
 import platform
-import re
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-
-def _model(terrain: bool, pair_limit: bool = True):
-    import mujoco
-
-    from jaxwalk import robot
-
-    xml = robot.model_path("johnny5").read_text()
-    if not terrain:
-        xml = "\n".join(l for l in xml.splitlines() if not re.search(r'name="terrain_\d+"', l))
-    if not pair_limit:
-        xml = "\n".join(l for l in xml.splitlines() if "max_geom_pairs" not in l)
-    return mujoco.MjModel.from_xml_string(xml)
-
-
-def bench_mjx(model, batch: int, steps: int, precision: str | None):
-    import jax
-    import jax.numpy as jnp
-    import mujoco
-    from mujoco import mjx
-
-    ctx = jax.default_matmul_precision(precision) if precision else _nullctx()
-    with ctx:
-        mx = mjx.put_model(model)
-        data = mujoco.MjData(model)
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-        d0 = mjx.put_data(model, data)
-        key = jax.random.PRNGKey(0)
-        ctrl = d0.ctrl + 0.01 * jax.random.normal(key, (batch, model.nu))
-        db = jax.vmap(lambda c: d0.replace(ctrl=c))(ctrl)
-
-        @jax.jit
-        def run(d):
-            def body(d, _):
-                return jax.vmap(mjx.step, in_axes=(None, 0))(mx, d), None
-
-            d, _ = jax.lax.scan(body, d, None, length=steps)
-            return d
-
-        t0 = time.perf_counter()
-        out = run(db)
-        jax.block_until_ready(out.qpos)
-        t_first = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        out = run(db)
-        jax.block_until_ready(out.qpos)
-        dt = time.perf_counter() - t0
-        ok = float(jnp.mean(jnp.isfinite(out.qpos).all(axis=1) & (out.qpos[:, 2] > 0.6)))
-    return dict(batch=batch, steps=steps, steps_per_s=batch * steps / dt, compile_s=t_first - dt, standing=ok)
-
-
-class _nullctx:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *a):
-        return False
+from jaxwalk.bench import mjx_throughput, physics_model
 
 
 def bench_c(model, n_worlds: int, steps: int):
@@ -134,17 +76,17 @@ def main(argv=None) -> int:
     print(hdr)
     print("-" * len(hdr))
     for v in variants:
-        model = _model(terrain=(v != "flat"), pair_limit=(v != "allpairs"))
+        model = physics_model(terrain=(v != "flat"), pair_limit=(v != "allpairs"))
         prec = "highest" if v == "highest" else None
         label = {"terrain": "MJX (32 contacts)", "allpairs": "MJX all pairs (72 contacts)",
                  "flat": "MJX flat (8 contacts)", "highest": "MJX matmul=highest"}[v]
         for b in batches:
-            r = bench_mjx(model, b, args.steps, prec)
+            r = mjx_throughput(model, b, args.steps, prec)
             r["engine"] = label
             rows.append(r)
             print(f"{label:28} {b:7d} {r['steps_per_s']:12.0f} {r['compile_s']:10.1f} {r['standing']:8.2f}", flush=True)
     for v in ("terrain", "flat"):
-        model = _model(terrain=(v == "terrain"))
+        model = physics_model(terrain=(v == "terrain"))
         r = bench_c(model, args.c_worlds, args.steps)
         r["engine"] = f"MuJoCo C rollout{' flat' if v == 'flat' else ''} x{r['threads']}"
         rows.append(r)

@@ -17,20 +17,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from jaxwalk.bench import mjx_throughput, physics_model
 
 
 def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "default_gait", servo: str = "spring",
                 sole: str = "rubber"):
     import jax
 
-    from jaxwalk import gait, robot, sim
+    from jaxwalk import robot, sim
 
     t_setup = time.perf_counter()
     model = robot.load_model("johnny5", sole=sole)
@@ -58,10 +57,7 @@ def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "de
 
 
 def raw_physics(batch: int, steps: int):
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bench_physics import _model, bench_mjx
-
-    return bench_mjx(_model(terrain=True), batch, steps, None)
+    return mjx_throughput(physics_model(terrain=True), batch, steps, None)
 
 
 def main(argv=None) -> int:

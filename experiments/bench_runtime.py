@@ -4,7 +4,7 @@ Runs :meth:`jaxwalk.runtime.Runtime.step` over the default gait (straight_walk(1
 dsp 0.2)) fed by synthetic sensor streams (jaxwalk.balance.synthetic), for both controllers, in a
 process that never imports JAX, pinned to one core. Prints a table and the CPU name.
 
-    PYTHONPATH=. python experiments/bench_runtime.py [--ticks N]
+    python experiments/bench_runtime.py [--ticks N]
 """
 
 from __future__ import annotations

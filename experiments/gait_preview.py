@@ -1,6 +1,6 @@
 """Thesis Fig. 2.6, 2.7, 6.7, 6.8: preview gains and CoM/ZMP trajectories of the ZMP preview control.
 
-Run: JAX_PLATFORMS=cpu PYTHONPATH=. python experiments/gait_preview.py  (writes experiments/figures/gait_fig*.png)
+Run: JAX_PLATFORMS=cpu python experiments/gait_preview.py  (writes experiments/figures/gait_fig*.png)
 """
 
 import os

@@ -1,7 +1,7 @@
 """Thesis Fig. 3.9-3.13: swing-foot trajectories (flat, step up/down, 15 cm stairs with bypass points)
 and the per-step cost of bypass-point handling (thesis: <= 0.07 ms in C++).
 
-Run: JAX_PLATFORMS=cpu PYTHONPATH=. python experiments/gait_swing.py
+Run: JAX_PLATFORMS=cpu python experiments/gait_swing.py
 """
 
 import os

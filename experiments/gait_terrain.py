@@ -1,6 +1,6 @@
 """Thesis Fig. 7.1 and 7.3: CoB and feet trajectories on 5 cm stairs (ROBOTIS vs new GPG) and on a 5 cm plateau.
 
-Run: JAX_PLATFORMS=cpu PYTHONPATH=. python experiments/gait_terrain.py
+Run: JAX_PLATFORMS=cpu python experiments/gait_terrain.py
 """
 
 import os

@@ -20,14 +20,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 
 
 def run_c(scenario: str, controller: str, seed: int = 0, servo: str = "spring", sole: str = "rubber",
@@ -103,8 +100,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ticks", type=int, default=None, help="only the plan's first N 8 ms ticks (default: all)")
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
-    from jaxwalk.metrics import FAILURE_NAMES
     from jaxwalk import sim
+    from jaxwalk.metrics import FAILURE_NAMES
 
     rows = []
     print(f"servo {args.servo}, sole {args.sole}, start-up {args.startup:g} s, noise none; MJX float32 vs MuJoCo C "

@@ -3,7 +3,7 @@
 the ROBOTIS OPC defaults (and the zero preset) on worlds neither the search nor the held-out
 comparison saw, on every Outcome metric, plus two runs outside the job's scenario.
 
-    PYTHONPATH=. python experiments/quickstart_check.py [--export DIR] [--rollouts 32] [--seed 7] [--json OUT]
+    python experiments/quickstart_check.py [--export DIR] [--rollouts 32] [--seed 7] [--json OUT]
 
 1. ``short_walk`` with the thesis faults, ``--rollouts`` worlds from ``--seed`` (the job's own
    scenario, fresh worlds): success, failures, and the median of every metric; the paired
@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 EXPORT = ROOT / "experiments/results/tuning/quickstart_cpu/export"
 FIELDS = ("cob_rms_error", "time_at_torque_limit", "time_tipping", "max_tilt", "peak_landing_fz", "peak_torque",
           "time_over_continuous", "min_zmp_margin", "distance")

@@ -2,7 +2,7 @@
 picture it twice: a screenshot of rerun's web viewer showing the file (docs/replay.png) and a
 matplotlib summary of the data read back from it (docs/replay_summary.png).
 
-    PYTHONPATH=. python experiments/replay_demo.py --scenario short_walk --noise thesis --batch 3 \
+    python experiments/replay_demo.py --scenario short_walk --noise thesis --batch 3 \
         --rrd experiments/results/replay_demo.rrd --web-png docs/replay.png --png ''
     jaxwalk replay experiments/results/replay_demo.rrd --web    # the interactive view, in the browser
     rerun experiments/results/replay_demo.rrd                   # the same, in rerun's native viewer

@@ -60,9 +60,8 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     from jaxwalk import servo as SV
     from jaxwalk.balance.phases import ROBOTIS_PHASE_NAMES
     from jaxwalk.gait import straight_walk
-    from jaxwalk.runtime import Runtime
-
     from jaxwalk.gait.numpy_generator import generate_numpy
+    from jaxwalk.runtime import Runtime
 
     rt = Runtime.from_file(params_path)
     plan = straight_walk(n_steps=n_steps, length=0.1, step_time=1.0, dsp_ratio=0.2)

@@ -22,7 +22,7 @@ with 4x softer ankles, it turns by <= 0.4 deg. The torque PD at 0.0006, just bel
 onset on the stiff ankle, vibrates the soles and they slip in yaw; the heading error then shows
 as a sideways drift of the CoB.
 
-    PYTHONPATH=. python experiments/rocking_study.py [--json OUT] [--stiffness | --walk]
+    python experiments/rocking_study.py [--json OUT] [--stiffness | --walk]
 """
 
 from __future__ import annotations

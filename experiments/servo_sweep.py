@@ -16,6 +16,7 @@ import numpy as np
 
 from jaxwalk import randomize, sim
 from jaxwalk.params import as_arrays, default_params
+
 model, mx = sim._model("johnny5")
 base = randomize.none_spec()
 opc, thor = default_params("robotis"), default_params("thor_mang")
@@ -23,7 +24,9 @@ scales = [(1.0, 1.0), (1.0, 0.5), (1.0, 0.25), (0.5, 1.0), (0.5, 0.5), (0.25, 0.
 entries, plist, labels = [], [], []
 for (kp, kv), (gname, p) in itertools.product(scales, (("OPC", opc), ("thor-mang", thor))):
     spec = base._replace(model=base.model._replace(kp_scale=(kp, kp), kv_scale=(kv, kv)))
-    entries.append(("stand", spec, 1)); plist.append(as_arrays(p, np.float32)); labels.append((kp, kv, gname))
+    entries.append(("stand", spec, 1))
+    plist.append(as_arrays(p, np.float32))
+    labels.append((kp, kv, gname))
 scen, n_ticks, _ = sim.build_rollouts(entries, jax.random.PRNGKey(0), model)
 n = 500
 cfg = sim.SimConfig(controller="robotis", gait=sim.controller_gait("robotis"), n_ticks=n, servo="dynamixel", log=True)

@@ -23,12 +23,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 OFFSETS = (-0.004, -0.002, -0.001, 0.0, 0.001, 0.002, 0.004)  # rad, ankle pitch servo offset
 SWAP_VALUES = (0.0, 0.005, 0.01, 0.02, 0.03)  # rad, hip_roll_swap_angle_rad

@@ -6,7 +6,7 @@ time), the worst joint's peak torque against the servo's peak (107.3 N m, hip ya
 fastest joint against the H54 no-load speed (3.47 rad/s), and the support knee's RMS torque over
 single support. Open loop only: no balance controller, no model errors, nominal servo.
 
-    PYTHONPATH=. python experiments/stairs_feasibility.py > experiments/results/stairs_feasibility.txt
+    python experiments/stairs_feasibility.py > experiments/results/stairs_feasibility.txt
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ import time
 
 import numpy as np
 
-from jaxwalk import gait, robot, scenarios as SC
-from jaxwalk.gait import feasibility as F, stair_options as SO
+from jaxwalk import gait, robot
+from jaxwalk import scenarios as SC
+from jaxwalk.gait import feasibility as F
+from jaxwalk.gait import stair_options as SO
 from jaxwalk.gait.generator import GaitConfig
 from jaxwalk.kinematics import LEG_JOINTS
 

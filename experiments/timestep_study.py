@@ -14,18 +14,13 @@ error against the reference, whether the robot stayed up, and MuJoCo C speed (1 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
+import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import mujoco  # noqa: E402
-
-from jaxwalk import kinematics as K  # noqa: E402
-from jaxwalk import robot  # noqa: E402
+from jaxwalk import kinematics as K
+from jaxwalk import robot
 
 CTRL_DT = 0.008
 

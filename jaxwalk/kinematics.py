@@ -24,8 +24,18 @@ from __future__ import annotations
 import numpy as np
 
 from jaxwalk.rotation import (  # noqa: F401 (rotations re-exported: callers import them from kinematics)
-    matmul_c, matmul_tn_c, matrix_components, matrix_of, matrix_to_rpy, matrix_to_rpy_c, matvec_t_c, rot_x, rot_y,
-    rot_z, rpy_to_matrix, rpy_to_matrix_c,
+    matmul_c,
+    matmul_tn_c,
+    matrix_components,
+    matrix_of,
+    matrix_to_rpy,
+    matrix_to_rpy_c,
+    matvec_t_c,
+    rot_x,
+    rot_y,
+    rot_z,
+    rpy_to_matrix,
+    rpy_to_matrix_c,
 )
 from jaxwalk.xp import components, fast_namespace
 

@@ -186,9 +186,8 @@ def _big_steps_fail(res):
 
 
 def _overload_before_fall(res):
-    from jaxwalk.metrics import FAIL_OVERLOAD, FAILURE_NAMES
-
     from jaxwalk.balance.startup import blend_factor
+    from jaxwalk.metrics import FAIL_OVERLOAD, FAILURE_NAMES
 
     o, _ = res["shift"]
     t_f = float(o.fall_time)  # plan time: < 0 inside the stretched start-up (the shift)

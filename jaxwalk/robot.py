@@ -15,9 +15,24 @@ from pathlib import Path
 import numpy as np
 
 from jaxwalk.kinematics import (  # noqa: F401  (re-exported public API)
-    ANKLE_LENGTH, CALF_LENGTH, FT_TO_SOLE, HIP_CENTRE_BELOW_PELVIS, INITIAL_COB_HEIGHT,
-    JOINT_LOWER, JOINT_SIGNS, JOINT_UPPER, LEG_JOINTS, LEG_SIDE_OFFSET, THIGH_LENGTH,
-    initial_pose_angles, leg_fk, leg_ik, legs_fk, legs_ik, matrix_to_rpy, rpy_to_matrix,
+    ANKLE_LENGTH,
+    CALF_LENGTH,
+    FT_TO_SOLE,
+    HIP_CENTRE_BELOW_PELVIS,
+    INITIAL_COB_HEIGHT,
+    JOINT_LOWER,
+    JOINT_SIGNS,
+    JOINT_UPPER,
+    LEG_JOINTS,
+    LEG_SIDE_OFFSET,
+    THIGH_LENGTH,
+    initial_pose_angles,
+    leg_fk,
+    leg_ik,
+    legs_fk,
+    legs_ik,
+    matrix_to_rpy,
+    rpy_to_matrix,
     within_limits,
 )
 from jaxwalk.types import Measurements

@@ -243,7 +243,7 @@ def check_sensor_params(p: SensorParams) -> None:
 # ------------------------------------------------------------------------------ the model
 
 def _empty_measurements(lead=()):
-    z = lambda *s: jnp.zeros(lead + s, jnp.float32)
+    z = lambda *s: jnp.zeros(lead + s, jnp.float32)  # noqa: E731
     return Measurements(t=z(), ft_r=z(6), ft_l=z(6), imu_quat=z(4).at[..., 0].set(1.0),
                         imu_gyro=z(3), imu_acc=z(3), joint_pos=z(12))
 

@@ -30,11 +30,19 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 
 from jaxwalk import gait, robot
+from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk import terrain as T
-from jaxwalk import scenarios as SC
-from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_OVERLOAD, FAIL_SAFETY_STOP,
-                             TIP_MARGIN, Outcome)
+from jaxwalk.metrics import (
+    FAIL_DIVERGED,
+    FAIL_FALL,
+    FAIL_INFEASIBLE,
+    FAIL_NONE,
+    FAIL_OVERLOAD,
+    FAIL_SAFETY_STOP,
+    TIP_MARGIN,
+    Outcome,
+)
 from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
 from jaxwalk.types import CONTROLLERS, LEFT_SWING, NOISE_LEVELS, RIGHT_SWING, Controller, Noise
 
@@ -128,7 +136,8 @@ def controller_gait(controller: str, gait_variant: Optional[str] = None) -> gait
 
 
 def default_params(controller: str):
-    from jaxwalk.params import controller_preset, default_params as dp
+    from jaxwalk.params import controller_preset
+    from jaxwalk.params import default_params as dp
 
     return dp(controller_preset(controller))
 
@@ -562,7 +571,8 @@ def _mesh():
 def shard(tree, n: int):
     """Place a batch (leading axis ``n``) across all local devices when ``n`` divides evenly."""
     import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
+    from jax.sharding import NamedSharding
+    from jax.sharding import PartitionSpec as P
 
     nd = jax.device_count()
     if nd == 1 or n % nd:
@@ -708,9 +718,10 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
     each rollout written.
     """
+    from pathlib import Path
+
     import jax
     import jax.numpy as jnp
-    from pathlib import Path
 
     from jaxwalk import replay
 

@@ -44,7 +44,7 @@ def _numpy_run(ref, meas, p, kind):
 
 
 def _jax_run(ref, meas, p, kind):
-    to_j = lambda tree: jax.tree.map(jnp.asarray, tree)
+    to_j = lambda tree: jax.tree.map(jnp.asarray, tree)  # noqa: E731
     st0 = to_j(init_state(p, tick(ref, 0), tick(meas, 0)))
 
     @jax.jit
@@ -86,7 +86,7 @@ def test_vmap_and_grad_over_gains(streams):
     meas_s = type(meas)(*[f[:n] for f in meas])
     p = _params("thesis")
     with jax.enable_x64(True):
-        to_j = lambda tree: jax.tree.map(jnp.asarray, tree)
+        to_j = lambda tree: jax.tree.map(jnp.asarray, tree)  # noqa: E731
         st0, pj, rj, mj = to_j(init_state(p, tick(ref, 0), tick(meas, 0))), to_j(p), to_j(ref_s), to_j(meas_s)
 
         def loss(params):

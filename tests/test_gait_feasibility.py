@@ -11,7 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from jaxwalk import gait, robot, scenarios as SC
+from jaxwalk import gait, robot
+from jaxwalk import scenarios as SC
 from jaxwalk.gait import feasibility as F
 from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.kinematics import LEG_JOINTS
@@ -101,7 +102,7 @@ def test_scenario_feasibility_notes_are_what_the_tool_says(model):
             verdict = ""
         except F.InfeasiblePlan as e:
             verdict = str(e)
-        head = (lambda v: re.sub(r"t [\d.]+ s|[\d.]+ (N m|rad|m)", "#", v))
+        head = (lambda v: re.sub(r"t [\d.]+ s|[\d.]+ (N m|rad|m)", "#", v))  # noqa: E731
         assert head(s.feasibility) == head(verdict), (name, s.feasibility, verdict)
 
 

@@ -4,8 +4,10 @@ automatic step times, and what they do to the planned torques (NumPy + MuJoCo C)
 import numpy as np
 import pytest
 
-from jaxwalk import gait, robot, scenarios as SC
-from jaxwalk.gait import feasibility as F, stair_options as SO
+from jaxwalk import gait, robot
+from jaxwalk import scenarios as SC
+from jaxwalk.gait import feasibility as F
+from jaxwalk.gait import stair_options as SO
 from jaxwalk.gait.generator import GaitConfig
 from jaxwalk.gait.numpy_generator import generate_numpy
 

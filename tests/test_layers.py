@@ -51,3 +51,18 @@ def test_the_library_looks_up_no_module_by_name():
                 if name in ("import_module", "__import__"):
                     bad.append(f"{f}:{node.lineno}")
     assert not bad, "\n".join(bad)
+
+
+def test_ruff_is_clean():
+    """Lint and import order (``[tool.ruff]`` in pyproject.toml; .ci/run runs it before pytest too)."""
+    import shutil
+    import subprocess
+    import sys
+
+    import pytest
+
+    ruff = shutil.which("ruff", path=str(Path(sys.executable).parent)) or shutil.which("ruff")
+    if ruff is None:
+        pytest.skip("ruff is not installed here (it comes with the dev extra: pip install -e '.[dev]')")
+    r = subprocess.run([ruff, "check", "--no-cache", "."], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr

@@ -11,8 +11,8 @@ import pytest
 
 from jaxwalk import logs as L
 from jaxwalk.balance.preprocess import body_roll_pitch_quat
-from jaxwalk.rotation import quat_to_mat
 from jaxwalk.kinematics import LEG_JOINTS, initial_pose_angles
+from jaxwalk.rotation import quat_to_mat
 
 ROOT = Path(__file__).resolve().parents[1]
 T0_NS = 1_700_000_000 * 10**9

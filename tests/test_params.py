@@ -3,8 +3,19 @@
 import numpy as np
 import pytest
 
-from jaxwalk.params import (BalanceParam, PRESETS, Params, as_arrays, balance_offset_yaml, balance_param_yaml,
-                            default_params, joint_feedback_yaml, leaf_meta, leaf_paths, validate)
+from jaxwalk.params import (
+    PRESETS,
+    BalanceParam,
+    Params,
+    as_arrays,
+    balance_offset_yaml,
+    balance_param_yaml,
+    default_params,
+    joint_feedback_yaml,
+    leaf_meta,
+    leaf_paths,
+    validate,
+)
 
 
 def test_every_leaf_has_metadata_and_presets_are_within_bounds():

@@ -13,9 +13,9 @@ import pytest
 from mujoco import mjx
 
 from jaxwalk import randomize as R
+from jaxwalk import robot
 from jaxwalk import sensors as S
 from jaxwalk import terrain as T
-from jaxwalk import robot
 from jaxwalk.robot import initial_state, load_model
 
 B = 32

@@ -2,7 +2,6 @@
 section and a stated threshold, and the table reports each model's pass/fail. The checks themselves
 simulate 30 s of rollouts per model (minutes on CPU): they run in experiments/reality_check.py."""
 
-import pytest
 
 from jaxwalk import reality
 from jaxwalk.cli import main

@@ -179,7 +179,9 @@ def test_sharded_equals_unsharded():
 def test_contact_pair_budget_covers_every_scenario():
     """Every planned foothold lies on at most max_geom_pairs / 8 terrain boxes (nested stairs:
     a sole sphere can touch several), so MJX's pair limit never drops a supporting contact."""
-    from jaxwalk import robot, scenarios as SC, terrain as T
+    from jaxwalk import robot
+    from jaxwalk import scenarios as SC
+    from jaxwalk import terrain as T
 
     model = robot.load_model("johnny5")
     i = [model.numeric(k).name for k in range(model.nnumeric)].index("max_geom_pairs")

@@ -9,9 +9,14 @@ import numpy as np
 import pytest
 
 import jaxwalk.gait as G
-from jaxwalk.balance import control_tick, init_state, step
-from jaxwalk.balance.startup import (MODULE_START_COB_X, UPDATING_DURATION, blend_factor, module_start_balance,
-                                     startup_params)
+from jaxwalk.balance import init_state, step
+from jaxwalk.balance.startup import (
+    MODULE_START_COB_X,
+    UPDATING_DURATION,
+    blend_factor,
+    module_start_balance,
+    startup_params,
+)
 from jaxwalk.balance.synthetic import measurement_stream, reference_stream, tick
 from jaxwalk.params import BalanceParam, controller_preset, default_params
 

@@ -32,7 +32,7 @@ def test_example_jobs_parse():
         job = J.load(JOBS / f"{name}.toml")
         assert job.name == name
         for s in job.search:
-            (leaf, _), meta = J.parse_path(s.path), JP.leaf_meta(J.parse_path(s.path)[0])
+            meta = JP.leaf_meta(J.parse_path(s.path)[0])
             assert meta.lower <= s.lower < s.upper <= meta.upper
     q = J.load(JOBS / "quickstart.toml")
     assert len(q.search) == 3 and q.optimizer.population == 8 and q.optimizer.generations == 4

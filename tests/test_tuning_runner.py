@@ -352,7 +352,7 @@ def test_replay_is_deferred_without_rerun_and_rendered_later(tmp_path, monkeypat
     monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
     job = make_job(gens=1, pop=4)
     out = tmp_path / "run"
-    res = RUN.run(job, out, evaluator=EV.analytic_evaluator(SearchSpace.from_job(job)), progress="none")
+    RUN.run(job, out, evaluator=EV.analytic_evaluator(SearchSpace.from_job(job)), progress="none")
     rep = json.loads((out / "report.json").read_text())
     assert rep["replay"]["method"].startswith("deferred")
     req = json.loads((out / "replay" / "replay_request.json").read_text())

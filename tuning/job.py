@@ -23,8 +23,8 @@ import numpy as np
 
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
-from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.limits import export_range
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.types import Controller
 from tuning import scenarios as MIX
 

@@ -13,6 +13,5 @@ package does not import JAX.
 
 from jaxwalk.balance.controller import ControllerState, control_tick, hip_yaw_ok, init_state, step  # noqa: F401
 from jaxwalk.balance.core import BalanceState, Diagnostics  # noqa: F401
-from jaxwalk.balance.phases import (LANDING_STATUS_NAMES, ROBOTIS_PHASE_NAMES,  # noqa: F401
-                                    THESIS_PHASE_NAMES)
+from jaxwalk.balance.phases import LANDING_STATUS_NAMES, ROBOTIS_PHASE_NAMES, THESIS_PHASE_NAMES  # noqa: F401
 from jaxwalk.balance.zmp_estimation import estimate_zmp, zmp_dsp, zmp_on_virtual_slope, zmp_ssp  # noqa: F401

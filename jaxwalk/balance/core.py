@@ -95,7 +95,7 @@ def with_poses(ref, poses):
 
 
 def init_balance_state(xp, dtype, ref=None, meas=None, params=None):
-    z = lambda *s: xp.zeros(s, dtype=dtype)
+    z = lambda *s: xp.zeros(s, dtype=dtype)  # noqa: E731
     st = BalanceState(
         imu_f=z(4), ft_f=z(2, 5), imu_e=z(4), ft_e=z(2, 5),
         fz_traj=xp.asarray([0.0, 0.0, 0.0, 0.0], dtype=dtype),

@@ -96,9 +96,9 @@ def _via_point_coeffs() -> np.ndarray:
     ``sum c_k s^k`` plus ``pi (s - 1/2)^5 / 120`` after the via point (Flash & Hogan).
     """
     t0, tf, tv = 0.0, 1.0, 0.5
-    row = lambda t: [t**5, t**4, t**3, t**2, t, 1.0]
-    d1 = lambda t: [5 * t**4, 4 * t**3, 3 * t**2, 2 * t, 1.0, 0.0]
-    d2 = lambda t: [20 * t**3, 12 * t**2, 6 * t, 2.0, 0.0, 0.0]
+    row = lambda t: [t**5, t**4, t**3, t**2, t, 1.0]  # noqa: E731
+    d1 = lambda t: [5 * t**4, 4 * t**3, 3 * t**2, 2 * t, 1.0, 0.0]  # noqa: E731
+    d2 = lambda t: [20 * t**3, 12 * t**2, 6 * t, 2.0, 0.0, 0.0]  # noqa: E731
     a = np.array([row(t0) + [0.0], d1(t0) + [0.0], d2(t0) + [0.0],
                   row(tf) + [(tf - tv) ** 5 / 120.0], d1(tf) + [(tf - tv) ** 4 / 24.0],
                   d2(tf) + [(tf - tv) ** 3 / 6.0], row(tv) + [0.0]])

@@ -19,8 +19,19 @@ Per tick (thesis Sec. 4.1, eq. 4.1-4.11):
 
 from __future__ import annotations
 
-from jaxwalk.balance.core import (BalanceState, apply_adjustment, diagnostics, filter_signals_c, foot_rotations,
-                                  ft_gains_c, imu_gains_c, last_step, saturate_stacked, sense_c, with_poses)
+from jaxwalk.balance.core import (
+    BalanceState,
+    apply_adjustment,
+    diagnostics,
+    filter_signals_c,
+    foot_rotations,
+    ft_gains_c,
+    imu_gains_c,
+    last_step,
+    saturate_stacked,
+    sense_c,
+    with_poses,
+)
 from jaxwalk.balance.filters import pd, via_point_profile
 from jaxwalk.balance.phases import fz_traj_update, robotis_desired_forces, robotis_phase
 from jaxwalk.balance.safety import safety_update

@@ -22,11 +22,30 @@ from __future__ import annotations
 
 import math
 
-from jaxwalk.balance.core import (BalanceState, apply_adjustment_c, diagnostics, filter_signals_c, foot_rotations,
-                                  ft_gains_c, last_step, saturate_stacked, sense_c, with_poses)
+from jaxwalk.balance.core import (
+    BalanceState,
+    apply_adjustment_c,
+    diagnostics,
+    filter_signals_c,
+    foot_rotations,
+    ft_gains_c,
+    last_step,
+    saturate_stacked,
+    sense_c,
+    with_poses,
+)
 from jaxwalk.balance.filters import min_jerk, pd
-from jaxwalk.balance.phases import (DSP_L_TO_MID, DSP_R_TO_MID, EARLY_LANDING, LATE_LANDING, fz_traj_update,
-                                    landing_update, robotis_desired_forces, robotis_phase, thesis_phase)
+from jaxwalk.balance.phases import (
+    DSP_L_TO_MID,
+    DSP_R_TO_MID,
+    EARLY_LANDING,
+    LATE_LANDING,
+    fz_traj_update,
+    landing_update,
+    robotis_desired_forces,
+    robotis_phase,
+    thesis_phase,
+)
 from jaxwalk.balance.robotis import imu_corrections
 from jaxwalk.balance.safety import safety_update
 from jaxwalk.balance.zmp_estimation import estimate_zmp_c

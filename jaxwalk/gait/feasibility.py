@@ -55,8 +55,18 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from jaxwalk.kinematics import (ANKLE_LENGTH, CALF_LENGTH, HIP_CENTRE_BELOW_PELVIS, JOINT_LOWER, JOINT_UPPER,
-                                LEG_JOINTS, LEG_SIDE_OFFSET, THIGH_LENGTH, legs_ik, rpy_to_matrix)
+from jaxwalk.kinematics import (
+    ANKLE_LENGTH,
+    CALF_LENGTH,
+    HIP_CENTRE_BELOW_PELVIS,
+    JOINT_LOWER,
+    JOINT_UPPER,
+    LEG_JOINTS,
+    LEG_SIDE_OFFSET,
+    THIGH_LENGTH,
+    legs_ik,
+    rpy_to_matrix,
+)
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
 
 DT = 0.008

@@ -32,14 +32,23 @@ import dataclasses
 from typing import Optional, Tuple
 
 from jaxwalk.gait import swing as sw
-from jaxwalk.gait.footsteps import FootstepPlan, check_plan, plan_ticks, step_timing, swing_inputs, PlanLimits
+from jaxwalk.gait.footsteps import FootstepPlan, PlanLimits, check_plan, plan_ticks, step_timing, swing_inputs
 from jaxwalk.gait.stair_options import apply_cob_drop, lean_profile
 from jaxwalk.gait.virtual_slope import body_height, body_swap, virtual_slope_height
 from jaxwalk.gait.zmp_preview import preview_gains, preview_scan
 from jaxwalk.gait.zmp_reference import linear_dsp_zmp_ref, robotis_zmp_ref, step_index, zmp_waypoints
 from jaxwalk.kinematics import legs_ik, within_limits
-from jaxwalk.types import (STANDING, RIGHT_SWING, GaitReference, GaitVariant, PreviewWeighting, RobotFrame,
-                           SwingTrajectory, VerticalMotion, ZmpReference)
+from jaxwalk.types import (
+    RIGHT_SWING,
+    STANDING,
+    GaitReference,
+    GaitVariant,
+    PreviewWeighting,
+    RobotFrame,
+    SwingTrajectory,
+    VerticalMotion,
+    ZmpReference,
+)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from jaxwalk.xp import namespace
 
 
@@ -336,7 +334,6 @@ def improved_swing_pose(t, p: SwingParams, pose0, pose1, cfg: SwingConfig):
 
 def robotis_z_at_progress(tau, dz_total, dz_foot):
     """ROBOTIS swing z above z_start at normalised time ``tau`` (same timing for x and z)."""
-    xp = namespace(tau)
     return dz_total * min_jerk(tau) + swap_profile(tau, 0.0, 1.0, dz_foot)
 
 

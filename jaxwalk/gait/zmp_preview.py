@@ -154,7 +154,6 @@ def preview_step(state: PreviewState, p_ref_now, preview_term, gains: PreviewGai
     :func:`preview_term`). Returns ``(new_state, (x_k (2,3), zmp_model_k (2,)))`` where the outputs
     belong to tick k (the state before the update).
     """
-    xp = namespace(state.x, p_ref_now, preview_term)
     A, B, C = gains.A, gains.B, gains.C
     x = state.x
     p = x @ C  # eq. (2.6) output for the current state
