@@ -9,16 +9,30 @@ anything long has run. The commands that compile JAX code keep a persistent comp
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
+import io
 import json
 import os
 import shutil
 import subprocess
 import sys
 import time
+import webbrowser
 from pathlib import Path
 
+from jaxwalk import export as ex
+from jaxwalk import params as P
+from jaxwalk import replay, robot
+from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk.types import CONTROLLERS, NOISE_LEVELS, GaitVariant
+from tuning.job import JobError
+from tuning.runner import ResumeError, main_tune, render_replay, run_params
+
+# The CLI's one import boundary: jaxwalk.sim and jaxwalk.reality (JAX, MJX) are imported inside the
+# commands that simulate, after _setup_jax has imported mujoco.mjx under its stdout filter, so that
+# --help, scenarios, export, cache and replay --web start without loading JAX.
 
 COMPILE_NOTICE = "compiling the closed loop (first call, ~1 min on CPU; less when the JAX cache has it)"
 _WARP_LINES = ("Failed to import warp", "Failed to import mujoco_warp")
@@ -29,11 +43,7 @@ class UserError(Exception):
 
 
 def _user_error_types() -> tuple:
-    from jaxwalk.export import ExportError
-    from tuning.job import JobError
-    from tuning.runner import ResumeError
-
-    return UserError, ExportError, JobError, ResumeError, OSError
+    return UserError, ex.ExportError, JobError, ResumeError, OSError
 
 
 def _one_line(e: BaseException) -> str:
@@ -60,18 +70,15 @@ def _setup_jax():
     """Persistent compilation cache, the compile notice, and mujoco-mjx's Warp import lines dropped
     (MJX prints 'Failed to import warp' whenever NVIDIA Warp is not installed; jaxwalk does not use
     the Warp backend, so the lines are noise)."""
-    import contextlib
-    import io
-
     buf = io.StringIO()
     try:
         with contextlib.redirect_stdout(buf):
-            import mujoco.mjx  # noqa: F401
+            import mujoco.mjx  # noqa: F401  (the boundary: MJX prints its Warp lines here, filtered)
     finally:
         for line in buf.getvalue().splitlines():
             if not line.startswith(_WARP_LINES):
                 print(line)
-    import jax
+    import jax  # the boundary (see the imports): the cache is set before the first compilation
 
     d = jax_cache_dir()
     if d is None:
@@ -79,7 +86,7 @@ def _setup_jax():
     elif jax.config.jax_compilation_cache_dir != str(d):
         d.mkdir(parents=True, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", str(d))
-    from jaxwalk import sim
+    from jaxwalk import sim  # the boundary (see the imports)
 
     sim.compile_notice = lambda: print(COMPILE_NOTICE, flush=True)
 
@@ -98,8 +105,6 @@ def _check_out_file(opt: str, path):
 
 
 def _cmd_model(args) -> int:
-    from jaxwalk import robot
-
     print(f"loading the THORMANG3 model '{args.variant}' ...", flush=True)
     model = robot.load_model(args.variant)
     facts = robot.model_facts(model)
@@ -137,9 +142,6 @@ def _cmd_model(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from jaxwalk import export as ex
-    from jaxwalk import params as P
-
     prov = {"job": args.job, "held_out_score": args.score}
     if bool(args.defaults) == bool(args.params):
         print("jaxwalk export: give either PARAMS or --defaults robotis|thesis_start", file=sys.stderr)
@@ -177,19 +179,13 @@ def _cmd_export(args) -> int:
 
 def _load_params_arg(path):
     """``jaxwalk export PARAMS``: a parameter file, an export directory or a tuning run directory."""
-    from jaxwalk import export as ex
-
     p = Path(path)
     if p.is_dir() and (p / "report.json").exists() and (p / "job.json").exists():
-        from tuning.runner import run_params
-
         return run_params(p)
     return ex.load(p)
 
 
 def _cmd_scenarios(args) -> int:
-    from jaxwalk import scenarios as SC
-
     print(f"{'scenario':16} description")
     for name, s in SC.SCENARIOS.items():
         print(f"{name:16} {s.description}")
@@ -199,14 +195,10 @@ def _cmd_scenarios(args) -> int:
 
 def _load_gains(path):
     """Parameters from a jaxwalk export file (see ``jaxwalk export``)."""
-    from jaxwalk import export
-
-    return export.load(path)
+    return ex.load(path)
 
 
 def _cmd_simulate(args) -> int:
-    from jaxwalk import scenarios as SC
-
     if args.scenario not in SC.SCENARIOS:  # every check before anything heavy
         raise UserError(f"unknown scenario {args.scenario!r}; expected one of {', '.join(SC.SCENARIOS)} "
                         "(jaxwalk scenarios)")
@@ -217,8 +209,6 @@ def _cmd_simulate(args) -> int:
     _check_out_file("--json", args.json)
     _check_out_file("--rrd", args.rrd)
     if args.rrd:
-        import importlib.util
-
         if importlib.util.find_spec("rerun") is None:
             raise UserError(f"--rrd {args.rrd}: rerun-sdk is not installed here (pip install rerun-sdk==0.41.0)")
     params = None
@@ -228,7 +218,7 @@ def _cmd_simulate(args) -> int:
         if loaded.kind != args.controller:
             print(f"note: {args.gains} holds gains for the {loaded.kind!r} controller, simulated with "
                   f"--controller {args.controller}", flush=True)
-    from jaxwalk import sim
+    from jaxwalk import sim  # the boundary (see the imports): JAX once the arguments are checked
 
     def progress(done, total):
         print(f"  simulated {done}/{total} rollouts", flush=True)
@@ -262,8 +252,6 @@ def _cmd_simulate(args) -> int:
         Path(args.json).write_text(json.dumps(rec, indent=2))
         print(f"wrote {args.json}")
     if args.rrd:
-        from jaxwalk import replay
-
         replay.write_simulation(args.rrd, outcome, log, info)
         print(f"wrote {args.rrd} (open with: rerun {args.rrd})")
     return 0
@@ -273,8 +261,6 @@ WALL_SCOPE = "setup + compilation + rollouts"  # of sim.simulate; not the summar
 
 
 def _cmd_tune(args) -> int:
-    from tuning.runner import main_tune
-
     return main_tune(args)
 
 
@@ -292,12 +278,9 @@ def _cmd_replay(args) -> int:
 def _render_replay(run_dir):
     """Render a tuning run's deferred replay here (``tuning.runner.render_replay``) and say where
     it is; None after printing the one-line error."""
-    from jaxwalk.export import ExportError
-    from tuning.runner import ResumeError, render_replay
-
     try:
         res = render_replay(run_dir)
-    except (ResumeError, ExportError) as e:
+    except (ResumeError, ex.ExportError) as e:
         print(f"jaxwalk replay: {_one_line(e)}", file=sys.stderr)
         return None
     print(f"replay: {res['path']}")
@@ -310,8 +293,6 @@ def _render_replay(run_dir):
 def _serve_replay(args, path) -> int:
     """``jaxwalk replay FILE.rrd --web`` (or a run DIR: its replay, rendered first if it was
     deferred): rerun's web viewer on 127.0.0.1 (:func:`jaxwalk.replay.serve_web`) until Ctrl-C."""
-    from jaxwalk import replay
-
     if path.is_dir():
         rrd = path / "replay" / "replay.rrd"
         if not rrd.is_file():
@@ -332,8 +313,6 @@ def _serve_replay(args, path) -> int:
         print("(Ctrl-C stops it; from another machine: ssh -L "
               f"{args.port}:127.0.0.1:{args.port} -L {args.grpc_port}:127.0.0.1:{args.grpc_port} ...)", flush=True)
         if not args.no_open:
-            import webbrowser
-
             if not webbrowser.open(url):
                 print("no browser found here: open the address above yourself", flush=True)
         return proc.wait()
@@ -364,7 +343,7 @@ def _cmd_cache(args) -> int:
 
 
 def _cmd_reality(args) -> int:
-    from jaxwalk import reality
+    from jaxwalk import reality  # the boundary (see the imports): JAX, MJX
 
     models = args.model.split(",")
     bad = [m for m in models if m not in reality.MODELS]

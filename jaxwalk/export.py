@@ -52,6 +52,7 @@ from typing import Any, NamedTuple, Optional
 import numpy as np
 import yaml
 
+from jaxwalk import __version__
 from jaxwalk import limits as L
 from jaxwalk import params as P
 from jaxwalk.types import CONTROLLERS, Controller
@@ -276,7 +277,6 @@ def _provenance(prov) -> dict:
         d["held_out_score"] = float(d["held_out_score"])
         if not math.isfinite(d["held_out_score"]):
             raise ExportError(f"provenance held_out_score = {d['held_out_score']!r} is not finite")
-    from jaxwalk import __version__
 
     d["jaxwalk_version"] = __version__
     return d

@@ -79,9 +79,11 @@ from pathlib import Path
 from typing import Optional
 
 import numpy as np
+import yaml
 
 from jaxwalk.kinematics import JOINT_LOWER, JOINT_UPPER, LEG_JOINTS
 from jaxwalk.rotation import quat_conj, quat_mul
+from jaxwalk.types import Measurements
 
 # ---------------------------------------------------------------- constants with their sources
 TICK = 0.008  # s, ROBOTIS control_cycle (THORMANG3.robot, ROBOTIS_STACK §1.4, §2.2; thesis App. E T_s)
@@ -233,8 +235,6 @@ class RobotLog:
 
     def measurements(self):
         """The log as :class:`jaxwalk.types.Measurements` with a leading time axis (joint_pos = q_present)."""
-        from jaxwalk.types import Measurements
-
         return Measurements(t=self.t, ft_r=self.ft_right, ft_l=self.ft_left, imu_quat=self.imu_quat,
                             imu_gyro=self.gyro, imu_acc=self.accel, joint_pos=self.q_present)
 
@@ -285,8 +285,6 @@ def load_mapping(src=None) -> Mapping:
         return src
     where = "mapping"
     if isinstance(src, (str, Path)):
-        import yaml
-
         where = f"mapping {src}"
         try:
             src = yaml.safe_load(Path(src).read_text()) or {}

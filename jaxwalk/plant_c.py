@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from typing import Optional
 
+import mujoco
 import numpy as np
 
 from jaxwalk import robot
@@ -100,8 +101,6 @@ class Plant:
         """Start from the state in ``data`` (qpos set): the servo's motor side at the joints, the goal
         on the bus ``q_goal0`` (default: the keyframe's ``ctrl``), ``ctrl`` as :func:`jaxwalk.sim.rollout`
         starts it (the goal for the position actuators, 0 for the torque motors); then ``mj_forward``."""
-        import mujoco
-
         q0 = np.array(self.model.key_ctrl[0]) if q_goal0 is None else np.asarray(q_goal0, np.float64)
         if self.dynamixel:
             data.ctrl[:] = 0.0
@@ -115,8 +114,6 @@ class Plant:
     def tick(self, data, q_cmd, xfrc_applied=None):
         """One 8 ms control tick: the command ``q_cmd`` (12,) of this tick, ``n_substeps`` ``mj_step``.
         ``xfrc_applied`` (nbody, 6): the tick's external wrenches (pushes), else left as is."""
-        import mujoco
-
         m = self.model
         if xfrc_applied is not None:
             data.xfrc_applied[:] = xfrc_applied

@@ -44,6 +44,7 @@ import numpy as np
 
 from jaxwalk import sensors as S
 from jaxwalk import terrain as T
+from jaxwalk.robot import element_names
 from jaxwalk.types import NOISE_LEVELS, Noise
 from jaxwalk.xp import namespace
 
@@ -315,7 +316,7 @@ def sample_model_errors(spec: ModelSpec, key, model) -> ModelErrors:
 
 def sole_dofs(model) -> Tuple[np.ndarray, np.ndarray]:
     """(joint ids, dof addresses) of the rubber sole's hinges; empty for the rigid sole."""
-    names = S._names(model, "jnt")
+    names = element_names(model, "jnt")
     jid = np.array([i for i, n in enumerate(names) if n.endswith(("_sole_pitch", "_sole_roll"))], int)
     return jid, (np.asarray(model.jnt_dofadr)[jid].astype(int) if jid.size else jid)
 
@@ -457,7 +458,7 @@ def _subtree_matrix(model) -> np.ndarray:
 
 
 def _contact_geom_ids(model) -> np.ndarray:
-    names = S._names(model, "geom")
+    names = element_names(model, "geom")
     return np.array([i for i, n in enumerate(names) if n.startswith(CONTACT_GEOM_PREFIXES)])
 
 

@@ -13,11 +13,17 @@ thor-mang / thesis Table E.7 gains Johnny #5 walked with (preset ``thor_mang``, 
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable, NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
-from jaxwalk import gait, robot
+from jaxwalk import gait, randomize, robot, sim
+from jaxwalk import terrain as T
+from jaxwalk.balance.startup import blend_factor
+from jaxwalk.metrics import FAIL_OVERLOAD, FAILURE_NAMES
 from jaxwalk.params import as_arrays, default_params
 
 DT = 0.008
@@ -65,11 +71,6 @@ _ZMP_SHIFTS = ((0.0, 0.0), (0.02, 0.0), (-0.02, 0.0), (0.0, 0.03), (0.0, -0.03))
 
 def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0, startup=None):
     """One batched closed loop (no faults) with the log on; returns (Outcome, Log) as NumPy."""
-    import jax
-    import jax.numpy as jnp
-
-    from jaxwalk import randomize, sim
-
     plans = [p for _, p, _ in labels_plans_params]
     stacked = gait.stack_plans(plans)
     n_ticks = gait.plan_ticks(stacked)
@@ -77,7 +78,6 @@ def _batch(labels_plans_params, controller, gait_cfg, servo, model, mx, seed=0, 
     n = len(plans)
     worlds = jax.vmap(lambda i: randomize.sample_world(spec, jax.random.fold_in(jax.random.PRNGKey(seed), i), model))(
         jnp.arange(n))
-    from jaxwalk import terrain as T
 
     flat = T.terrain_params("flat")
     worlds = worlds._replace(terrain=jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * n), flat))
@@ -109,8 +109,6 @@ def model_of(name: str):
 
 def simulate_all(name: str, progress=None) -> dict:
     """Every rollout the checks need, for one model (:data:`MODELS`): ``{label: (Outcome row, Log row)}``."""
-    from jaxwalk import sim
-
     servo, sole = model_of(name)
     model, mx = sim._model("johnny5", sole)
     plans, gains = _plans(), _gains()
@@ -126,7 +124,6 @@ def simulate_all(name: str, progress=None) -> dict:
                       model, mx, startup=SHIFT_TIME)
     res["shift"] = (_row(out, 0), _row(log, 0))
     say(f"reality [{name}]: ROBOTIS controller without the swap motion")
-    import dataclasses
 
     g_noswap = dataclasses.replace(sim.controller_gait("robotis"), cob_swap=False)
     out, log = _batch([("walk_opc_noswap", plans["default_gait"], gains["opc"])], "robotis", g_noswap, servo, model, mx)
@@ -145,8 +142,6 @@ def simulate_all(name: str, progress=None) -> dict:
 
 
 def _row(tree, i):
-    import jax
-
     return jax.tree.map(lambda x: x[i], tree)
 
 
@@ -179,16 +174,12 @@ def _imu_unstable(res):
 
 def _big_steps_fail(res):
     o, _ = res["big_opc"]
-    from jaxwalk.metrics import FAILURE_NAMES
 
     return f"0.25 m x 1 s steps: {'succeeds' if o.success else FAILURE_NAMES[int(o.failure)] + f' at {float(o.fall_time):.1f} s'}", \
         not bool(o.success)
 
 
 def _overload_before_fall(res):
-    from jaxwalk.balance.startup import blend_factor
-    from jaxwalk.metrics import FAIL_OVERLOAD, FAILURE_NAMES
-
     o, _ = res["shift"]
     t_f = float(o.fall_time)  # plan time: < 0 inside the stretched start-up (the shift)
     at = "" if o.success else f" at CoB y {1e3 * SHIFT_Y * float(blend_factor(t_f, SHIFT_TIME, 0.008)):+.0f} mm"

@@ -54,14 +54,34 @@ headless Chromium (the Debian package, driven over the Chrome DevTools Protocol)
 
 from __future__ import annotations
 
+import base64
+import json
 import os
+import shutil
+import signal
 import socket
 import subprocess
+import tempfile
 import time
+import urllib.request
 from pathlib import Path
 from typing import Optional, Sequence
+from urllib.parse import quote
 
+import mujoco
 import numpy as np
+
+from jaxwalk import robot
+from jaxwalk import terrain as T
+from jaxwalk.balance.phases import LANDING_STATUS_NAMES, ROBOTIS_PHASE_NAMES, THESIS_PHASE_NAMES
+from jaxwalk.balance.preprocess import gyro_roll_pitch, imu_roll_pitch
+from jaxwalk.balance.zmp_estimation import estimate_zmp
+from jaxwalk.gait import to_robot_frame
+from jaxwalk.kinematics import LEG_JOINTS, rpy_to_matrix
+from jaxwalk.metrics import FAILURE_NAMES
+from jaxwalk.robot import leg_qpos_cols
+from jaxwalk.terrain import SOLE_LATERAL_OFFSET, SOLE_LENGTH, SOLE_WIDTH, quat_to_mat
+from jaxwalk.types import LEFT_SWING, RIGHT_SWING
 
 TIMELINE = "sim_time"
 GRF_LOADED = 20.0  # N, a foot with more normal force is loaded (same threshold as the Log's CoP)
@@ -98,8 +118,6 @@ def _take(tree, i):
 
 def _quat_to_mat(q):
     """Rotation matrices (..., 3, 3) of wxyz quaternions (..., 4)."""
-    from jaxwalk.terrain import quat_to_mat
-
     return quat_to_mat(np.asarray(q, float))
 
 
@@ -110,8 +128,6 @@ def _wxyz_to_xyzw(q):
 
 def _model(model):
     if model is None:
-        from jaxwalk import robot
-
         model = robot.load_model("johnny5")
     return model
 
@@ -138,7 +154,7 @@ def world_offset(log, model=None) -> np.ndarray:
 
 
 def _series_lines(rec, path, name, color=None):
-    import rerun as rr
+    import rerun as rr  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     kw = dict(names=[name])
     if color is not None:
@@ -148,7 +164,7 @@ def _series_lines(rec, path, name, color=None):
 
 def _send_scalars(rec, path, t, values, name=None, color=None):
     """One scalar series; non-finite samples are left out (gaps)."""
-    import rerun as rr
+    import rerun as rr  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     v = np.asarray(values, float).reshape(-1)
     ok = np.isfinite(v)
@@ -162,9 +178,6 @@ def _send_scalars(rec, path, t, values, name=None, color=None):
 def _rect_corners(pos, rpy, side_sign, z_off=0.0):
     """Corners (..., 5, 3) (closed) of the sole rectangle of a foot pose (sole frame, S_global),
     the rectangle centre ``SOLE_LATERAL_OFFSET`` outboard (thesis / thormang3 README)."""
-    from jaxwalk.kinematics import rpy_to_matrix
-    from jaxwalk.terrain import SOLE_LATERAL_OFFSET, SOLE_LENGTH, SOLE_WIDTH
-
     hx, hy = SOLE_LENGTH / 2, SOLE_WIDTH / 2
     c = side_sign * SOLE_LATERAL_OFFSET
     loc = np.array([[hx, c + hy, z_off], [-hx, c + hy, z_off], [-hx, c - hy, z_off], [hx, c - hy, z_off],
@@ -231,8 +244,6 @@ def footholds(ref, side: int, tol: float = 1e-3):
     """Planned footholds of one foot from the per-tick reference (S_global): the foot poses held
     while the foot is not swinging (``moving_foot`` != its swing code or outside the SSP),
     deduplicated (to ``tol``) in time order. Returns (positions (n, 3), rpy (n, 3))."""
-    from jaxwalk.types import LEFT_SWING, RIGHT_SWING
-
     pos = np.asarray(ref.rf_pos if side == 0 else ref.lf_pos, float)
     rpy = np.asarray(ref.rf_rpy if side == 0 else ref.lf_rpy, float)
     t = np.asarray(ref.t, float)
@@ -265,9 +276,6 @@ def ft_zmp_global(ref, ft_filtered, threshold=GRF_LOADED):
     the feet at their reference poses; a foot is on the ground when its filtered ``-Fz`` exceeds
     ``threshold`` N. NaN where no foot is loaded. For controllers that estimate no ZMP themselves
     (ROBOTIS, open loop)."""
-    from jaxwalk.balance.zmp_estimation import estimate_zmp
-    from jaxwalk.gait import to_robot_frame
-
     rr_ = to_robot_frame(ref)
     ft = np.asarray(ft_filtered, float)
     rf, lf, vs = (np.asarray(a, float) for a in (rr_.rf_pos, rr_.lf_pos, rr_.vs_normal))
@@ -294,9 +302,6 @@ def support_margin(log, model=None, min_load: float = 50.0):
     The CoP comes back to the world through :func:`world_offset`; the sole frame is the
     ``*_sole`` site of the foot body at the logged foot pose.
     """
-    from jaxwalk.terrain import SOLE_LATERAL_OFFSET, SOLE_LENGTH, SOLE_WIDTH
-    from jaxwalk.types import LEFT_SWING, RIGHT_SWING
-
     model = _model(model)
     ref = log.ref
     t = np.asarray(ref.t, float)
@@ -360,8 +365,7 @@ def _side_color(name):
 def _robot_geometry(rec, base, model):
     """Static boxes / capsules of each body in its own frame: the MJCF visual boxes, sole-corner
     spheres, and one capsule from each body origin to each child body origin (the leg links)."""
-    import mujoco
-    import rerun as rr
+    import rerun as rr  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     names = [model.body(b).name for b in range(model.nbody)]
     gtype, gbody = np.asarray(model.geom_type), np.asarray(model.geom_bodyid)
@@ -404,8 +408,6 @@ def _events(lg, t, phase_names, failure_name, thesis=False):
     """Rows (t, level, text) of the discrete events of one rollout, up to its failure: balance phase
     changes (ROBOTIS §5.4 / thesis Table 4.1), landing statuses and detections (Table 4.1),
     saturation, IK holds, safety events (fall, communication breakdown, stop) and the failure."""
-    from jaxwalk.balance.phases import LANDING_STATUS_NAMES, ROBOTIS_PHASE_NAMES
-
     d = lg.diag
     ev = []
 
@@ -456,11 +458,7 @@ def _events(lg, t, phase_names, failure_name, thesis=False):
 
 def _log_rollout(rec, lg, root, label, y_shift, model, terrain=None, controller="robotis", failure_name="failed",
                  info_text=""):
-    import rerun as rr
-
-    from jaxwalk.balance.phases import ROBOTIS_PHASE_NAMES, THESIS_PHASE_NAMES
-    from jaxwalk.balance.preprocess import gyro_roll_pitch, imu_roll_pitch
-    from jaxwalk.kinematics import LEG_JOINTS
+    import rerun as rr  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     t = np.asarray(lg.t, float)
     n = t.shape[0]
@@ -594,7 +592,6 @@ def _log_rollout(rec, lg, root, label, y_shift, model, terrain=None, controller=
         S(f"grf/{side}", grf[:, s], color=_RIGHT if s == 0 else _LEFT)
     S("torque/max_abs", np.max(np.abs(np.asarray(lg.torque, float)), axis=1))
     qpos, qcmd = np.asarray(lg.qpos, float), np.asarray(lg.q_cmd, float)
-    from jaxwalk.robot import leg_qpos_cols  # NumPy only
 
     legs = leg_qpos_cols(qpos.shape[1])
     for j, jn in enumerate(LEG_JOINTS):
@@ -632,7 +629,7 @@ def make_blueprint(roots: Sequence[str], labels: Sequence[str]):
     """3D view of all rollouts on the left, below it the info text of each rollout (one tab each);
     on the right one tab per rollout with its time series (F/T, IMU, ZMP, CoM/CoB, corrections,
     phases, safety, events), plus a comparison tab."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     def ts(origin, name, contents="$origin/**"):
         return rrb.TimeSeriesView(origin=origin, name=name, contents=contents)
@@ -675,8 +672,6 @@ def make_blueprint(roots: Sequence[str], labels: Sequence[str]):
 # ------------------------------------------------------------------------------------ public entry
 def _terrain_of(scenarios, i):
     """The true terrain (8 boxes, world frame) of rollout ``i`` of a RolloutInputs batch (NumPy)."""
-    from jaxwalk import terrain as T
-
     w = scenarios.world
     tp = T.TerrainParams(*[np.asarray(x)[i] for x in w.terrain])
     return T.perturb(T.make_terrain(tp), np.asarray(w.terrain_error.dz)[i], np.asarray(w.terrain_error.dx)[i])
@@ -708,9 +703,7 @@ def write_rrd(path, log, info: Optional[dict] = None, indices: Optional[Sequence
     ``rerun.blueprint.Blueprint`` of your own. ``progress(k, n, label)``: after each rollout
     written. Returns the path.
     """
-    import rerun as rr
-
-    from jaxwalk.metrics import FAILURE_NAMES
+    import rerun as rr  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     info = dict(info or {})
     if log is None:
@@ -787,7 +780,7 @@ def read_rrd(path, prefix: str = "/") -> dict:
     Returns ``{entity_path: {component: (times [s] or None for static, [row values])}}`` for the
     entities under ``prefix``, rows sorted by time; a Scalars row is a list of floats, a Points3D
     row a list of [x, y, z], and so on (``pyarrow`` ``to_pylist`` of the column)."""
-    from rerun.chunk import RrdReader
+    from rerun.chunk import RrdReader  # optional: rerun-sdk (a GPU box may lack it; the replay is then deferred)
 
     path = Path(path)
     if not path.is_file():
@@ -856,7 +849,7 @@ def rerun_cli() -> Path:
     ``rerun`` command); ``$RERUN_CLI_PATH`` overrides it, as it does for ``rerun``."""
     if os.environ.get("RERUN_CLI_PATH"):
         return Path(os.environ["RERUN_CLI_PATH"])
-    import rerun_cli
+    import rerun_cli  # optional: the rerun CLI of rerun-sdk
 
     exe = Path(rerun_cli.__file__).with_name("rerun")
     if not exe.is_file():
@@ -868,8 +861,6 @@ def rerun_cli() -> Path:
 def web_viewer_url(web_port: int = WEB_PORT, grpc_port: int = GRPC_PORT) -> str:
     """The page of :func:`serve_web`: the viewer at ``http://127.0.0.1:WEB_PORT`` opening the
     recording of the gRPC server (``?url=rerun+http://127.0.0.1:GRPC_PORT/proxy``)."""
-    from urllib.parse import quote
-
     return f"http://{HOST}:{web_port}/?url={quote(f'rerun+http://{HOST}:{grpc_port}/proxy', safe='')}"
 
 
@@ -927,8 +918,6 @@ class _Cdp:
         self.n = 0
 
     def __call__(self, method: str, timeout: float = 60.0, **params):
-        import json
-
         self.n += 1
         self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
         while True:  # events arrive in between; only the answer counts
@@ -955,14 +944,7 @@ def screenshot_web(url: str, png, size=(1600, 900), timeout: float = 90.0, settl
     s apart alike); raises TimeoutError after ``timeout`` s, RuntimeError if the viewer panicked.
     Chromium runs with :data:`CHROMIUM_FLAGS` and a fresh profile, and is ended afterwards.
     Returns ``{"png": path, "seconds": load time, "state": the viewer's state bytes}``."""
-    import base64
-    import json
-    import shutil
-    import signal
-    import tempfile
-    import urllib.request
-
-    from websockets.sync.client import connect
+    from websockets.sync.client import connect  # optional: websockets (dev extra), screenshots only
 
     png = Path(png)
     prof = Path(tempfile.mkdtemp(prefix="jaxwalk-chromium-"))

@@ -10,8 +10,10 @@ rubber sole's two joints follow each leg (r leg, r sole, l leg, l sole): ``leg_q
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from jaxwalk.kinematics import (  # noqa: F401  (re-exported public API)
@@ -36,6 +38,7 @@ from jaxwalk.kinematics import (  # noqa: F401  (re-exported public API)
     within_limits,
 )
 from jaxwalk.types import Measurements
+from jaxwalk.xp import namespace
 
 VARIANTS = ("nominal", "johnny5")
 ASSETS_DIR = Path(os.environ.get("JAXWALK_ASSETS", Path(__file__).resolve().parents[1] / "assets"))
@@ -62,10 +65,15 @@ def model_path(variant: str = "johnny5") -> Path:
     return path
 
 
-def _joint_ids(model, joints) -> np.ndarray:
-    from jaxwalk.sensors import _names
+def element_names(model, kind: str) -> list:
+    """Names of the bodies/geoms/joints/... (``kind`` "body", "geom", "jnt", ...) of an MjModel or mjx.Model."""
+    adr = np.asarray(getattr(model, f"name_{kind}adr"))
+    raw = model.names if isinstance(model.names, (bytes, bytearray)) else bytes(np.asarray(model.names))
+    return [raw[a:raw.index(b"\0", a)].decode() for a in adr]
 
-    names = _names(model, "jnt")
+
+def _joint_ids(model, joints) -> np.ndarray:
+    names = element_names(model, "jnt")
     return np.array([names.index(j) for j in joints])
 
 
@@ -99,8 +107,6 @@ def sole_of(model) -> str:
 def _rigid_sole(xml: str) -> str:
     """The MJCF with the rubber sole's hinges removed (the sole plate welded to the foot) and the
     keyframe's qpos without their four coordinates."""
-    import re
-
     xml, n = re.subn(r'\s*<joint name="[rl]_sole_(pitch|roll)"[^>]*/>', "", xml)
     assert n == 4, n
     m = re.search(r'(<key name="init" qpos=")([^"]*)(")', xml)
@@ -120,10 +126,6 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
     in ``model.geom_pos`` are not found by its collision (0 contacts with a sole 5 mm inside a
     moved stair); MJX has no such cache and takes the batched fields directly.
     """
-    import re
-
-    import mujoco
-
     if sole not in SOLES:
         raise ValueError(f"sole={sole!r}: expected one of {SOLES}")
     xml = model_path(variant).read_text()
@@ -150,8 +152,8 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
 
 
 def put_model(model):
-    """``mjx.put_model`` of a MuJoCo model (imports JAX/MJX lazily)."""
-    from mujoco import mjx
+    """``mjx.put_model`` of a MuJoCo model."""
+    from mujoco import mjx  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
 
     return mjx.put_model(model)
 
@@ -177,8 +179,6 @@ def true_measurements(sensordata, t=0.0) -> Measurements:
     (ROBOTIS ``ft_calibration_data.yaml`` ground default Fz = +210 N, ROBOTIS_STACK §1.4, §5.7);
     the walking module's Rx(pi) turns that into -m g / 2 in the z-up robot frame.
     """
-    from jaxwalk.xp import namespace
-
     xp = namespace(sensordata)
     s = xp.asarray(sensordata)
     L = SENSOR_LAYOUT
@@ -193,8 +193,6 @@ def true_measurements(sensordata, t=0.0) -> Measurements:
 # ---------------------------------------------------------------- facts and the standing check
 def model_facts(model) -> dict:
     """Total mass, sizes, leg joints and sensors of a model (``jaxwalk model``)."""
-    import mujoco
-
     return {
         "total_mass_kg": float(mujoco.mj_getTotalmass(model)),
         "mass_above_ft_kg": mass_above_ft(model),
@@ -230,8 +228,6 @@ def _stand_summary(pelvis_pos, pelvis_quat, sensordata, seconds: float, mass: fl
 
 def stand_check_c(model, seconds: float = 5.0) -> dict:
     """Hold the initial pose with the servos for ``seconds`` in MuJoCo C; log every 8 ms."""
-    import mujoco
-
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("init").id)
     n_sub = int(round(0.008 / model.opt.timestep))
@@ -246,8 +242,7 @@ def stand_check_c(model, seconds: float = 5.0) -> dict:
 
 def stand_check_mjx(model, seconds: float = 5.0) -> dict:
     """The same standing check in MJX (jit + lax.scan over 8 ms ticks of physics substeps)."""
-    import jax
-    import mujoco
+    import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
 
     mx = mjx.put_model(model)

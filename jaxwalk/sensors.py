@@ -46,6 +46,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxwalk.robot import element_names
 from jaxwalk.rotation import quat_from_rotvec, quat_mul, quat_normalize
 from jaxwalk.types import Measurements
 
@@ -375,20 +376,13 @@ def sensor_step(state: SensorState, true: Measurements, params: SensorParams, ke
 
 # ------------------------------------------------------------------------------- helpers
 
-def _names(model, kind: str):
-    """Names of the bodies/geoms/... of an MjModel or mjx.Model."""
-    adr = np.asarray(getattr(model, f"name_{kind}adr"))
-    raw = model.names if isinstance(model.names, (bytes, bytearray)) else bytes(np.asarray(model.names))
-    return [raw[a:raw.index(b"\0", a)].decode() for a in adr]
-
-
 def foot_inertials(model, body_mass):
     """(mass (2,), CoM (2, 3) in the foot frame) of what each F/T sensor carries: the foot link
     and, with the rubber sole, its sole plate (at rest: the plate's hinges at 0). ``body_mass``
     (nbody,) may carry a rollout's mass errors (NumPy or JAX)."""
     xp = jnp if isinstance(body_mass, jax.Array) else np
     bm, ipos, bpos = body_mass, np.asarray(model.body_ipos), np.asarray(model.body_pos)
-    names = _names(model, "body")
+    names = element_names(model, "body")
     ms, cs = [], []
     for side, foot in zip("rl", FOOT_BODIES):
         ids = [names.index(foot)] + ([names.index(f"{side}_sole_plate")] if f"{side}_sole_plate" in names else [])
@@ -401,7 +395,7 @@ def foot_inertials(model, body_mass):
 
 
 def _body_id(model, name: str) -> int:
-    names = _names(model, "body")
+    names = element_names(model, "body")
     if name not in names:
         raise ValueError(f"body {name!r} not in the model (bodies: {names})")
     return names.index(name)

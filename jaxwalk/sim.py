@@ -25,14 +25,21 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
+import jax
+import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from mujoco import mjx
 
-from jaxwalk import gait, robot
+from jaxwalk import balance, gait, randomize, replay, robot, sensors
+from jaxwalk import params as P
 from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk import terrain as T
+from jaxwalk.balance import startup as su
 from jaxwalk.metrics import (
     FAIL_DIVERGED,
     FAIL_FALL,
@@ -136,10 +143,7 @@ def controller_gait(controller: str, gait_variant: Optional[str] = None) -> gait
 
 
 def default_params(controller: str):
-    from jaxwalk.params import controller_preset
-    from jaxwalk.params import default_params as dp
-
-    return dp(controller_preset(controller))
+    return P.default_params(P.controller_preset(controller))
 
 
 # ------------------------------------------------------------------------------------ one rollout
@@ -147,8 +151,6 @@ def _contact_cop(m, d, sole_geoms, sole_pos, sole_mat, side_sign):
     """True CoP of one foot from MJX's contact forces: the normal-force-weighted mean of its sole
     contacts (world), the total normal force, and the signed distance of the CoP to the sole
     edge in the foot frame (> 0 inside; sole centre 0.014 m outboard)."""
-    import jax.numpy as jnp
-
     c = d._impl.contact
     addr = np.asarray(c.efc_address)  # static layout: 2 (condim - 1) pyramid rows per contact
     rows = addr[:, None] + np.arange(4)[None, :]
@@ -171,8 +173,6 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     :func:`jaxwalk.servo.servo_step` drives per substep. The world's servo errors act on the loops:
     ``kp_scale`` on the position loop, ``kv_scale`` on the velocity PI, ``torque_scale`` on the limit;
     ``joint_offset`` is passed to the servo as its calibration error."""
-    import jax.numpy as jnp
-
     s0 = SV.default_servo(variant=variant)
     f32 = m.actuator_gainprm.dtype
     sp = SV.ServoParams(*[jnp.asarray(a, f32) for a in s0])
@@ -199,13 +199,6 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     model errors, terrain error, pushes), so the rollout is replayed exactly from that record;
     ``key`` is accepted for the batched signature and not used.
     """
-    import jax
-    import jax.numpy as jnp
-    from mujoco import mjx
-
-    from jaxwalk import balance, randomize, sensors
-    from jaxwalk.balance import startup as su
-
     world = scenario.world
     m = randomize.apply_world(mx, world)
     dyn = cfg.servo != "spring"
@@ -390,11 +383,6 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     scenario's (what the plan was made for) and the scenario's deterministic pushes. Returns
     ``(RolloutInputs batch, n_ticks, scenario name per rollout)``.
     """
-    import jax
-    import jax.numpy as jnp
-
-    from jaxwalk import randomize
-
     defs = [SC.get(nm) for nm, _, _ in entries]
     counts = [int(c) for _, _, c in entries]
     if any(c < 1 for c in counts):
@@ -432,8 +420,6 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
 
 def noise_spec(noise: Noise | str):
     """The WorldSpec of a noise level: ``"none"`` (all faults off) or ``"thesis"`` (thesis magnitudes)."""
-    from jaxwalk import randomize
-
     if noise not in NOISE_LEVELS:
         raise ValueError(f"noise={noise!r}: expected one of {NOISE_LEVELS}")
     return randomize.none_spec() if noise == "none" else randomize.default_spec()
@@ -442,8 +428,6 @@ def noise_spec(noise: Noise | str):
 def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=None, t_end=None):
     """``n`` rollouts cycling over ``names`` with worlds from the noise spec; world i from
     ``fold_in(PRNGKey(seed), i)``. Returns ``(RolloutInputs batch, n_ticks, names per rollout)``."""
-    import jax
-
     spec = noise_spec(noise)
     if n < 1:
         raise ValueError(f"batch={n} must be >= 1")
@@ -458,9 +442,6 @@ def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=Non
 
 
 def _cycled(order, spec, seed, model, n_steps, t_end):
-    import jax
-    import jax.numpy as jnp
-
     uniq = list(dict.fromkeys(order))
     scen, n_ticks, per = build_rollouts([(nm, spec, order.count(nm)) for nm in uniq], jax.random.PRNGKey(seed),
                                         model, n_steps, t_end)
@@ -507,9 +488,6 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     compilation (~100 s on a GPU). ``None``: one call of P*R. ``progress(done, total)``: called
     after each device call with the rollouts done so far (of P*R).
     """
-    import jax
-    import jax.numpy as jnp
-
     servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
     model, mx = _model(robot, sole)
     scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
@@ -550,9 +528,6 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
     """Differentiable loss of one parameter set over the first ``horizon_s`` of every rollout:
     mean CoB tracking error squared [m^2] + pelvis tilt squared [rad^2] (smooth surrogate of
     push recovery). Gradients flow through MJX physics (``jax.grad``)."""
-    import jax
-    import jax.numpy as jnp
-
     # gains on at t = 0 (updating_duration 0): a window after the 2 s stand would only see the stand
     cfg_s = dataclasses.replace(cfg, n_ticks=min(cfg.n_ticks, int(round(horizon_s / DT))), startup=0.0)
     R = int(scen.z0.shape[0])
@@ -562,18 +537,11 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
 
 
 def _mesh():
-    import jax
-    from jax.sharding import Mesh
-
     return Mesh(np.array(jax.devices()), ("batch",))
 
 
 def shard(tree, n: int):
     """Place a batch (leading axis ``n``) across all local devices when ``n`` divides evenly."""
-    import jax
-    from jax.sharding import NamedSharding
-    from jax.sharding import PartitionSpec as P
-
     nd = jax.device_count()
     if nd == 1 or n % nd:
         return tree
@@ -582,8 +550,8 @@ def shard(tree, n: int):
     def put(x):
         x = jax.numpy.asarray(x)
         if x.ndim == 0 or x.shape[0] != n:
-            return jax.device_put(x, NamedSharding(mesh, P()))
-        return jax.device_put(x, NamedSharding(mesh, P("batch", *([None] * (x.ndim - 1)))))
+            return jax.device_put(x, NamedSharding(mesh, PartitionSpec()))
+        return jax.device_put(x, NamedSharding(mesh, PartitionSpec("batch", *([None] * (x.ndim - 1)))))
 
     return jax.tree.map(put, tree)
 
@@ -596,8 +564,6 @@ _CALLED = set()
 def _before_call(cfg: SimConfig, mx, args):
     """Call :data:`compile_notice` when ``batched_rollout(cfg, mx)(*args)`` has not run with these
     shapes and dtypes in this process (i.e. jit compiles, or loads from the persistent cache)."""
-    import jax
-
     sig = (cfg, id(mx), tuple((np.shape(x), str(getattr(x, "dtype", type(x)))) for x in jax.tree.leaves(args)))
     if sig not in _CALLED:
         _CALLED.add(sig)
@@ -607,8 +573,6 @@ def _before_call(cfg: SimConfig, mx, args):
 
 def batched_rollout(cfg: SimConfig, mx):
     """``jit(vmap(rollout))`` over (params, scenario, key) with a leading batch axis on each."""
-    import jax
-
     k = (cfg, id(mx))
     if k not in _COMPILED:
         _COMPILED[k] = jax.jit(jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx)))
@@ -616,9 +580,6 @@ def batched_rollout(cfg: SimConfig, mx):
 
 
 def broadcast_params(params, n: int):
-    import jax
-    import jax.numpy as jnp
-
     return jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x, jnp.float32), (n,) + np.shape(x)), params)
 
 
@@ -636,10 +597,6 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
     RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
     """
-    import jax
-
-    from jaxwalk import params as P
-
     model, mx = _model("johnny5", sole) if model is None else (model, robot.put_model(model))
     scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
@@ -718,13 +675,6 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
     each rollout written.
     """
-    from pathlib import Path
-
-    import jax
-    import jax.numpy as jnp
-
-    from jaxwalk import replay
-
     model, mx = _model(robot, sole)
     scen, n_ticks, names = build_rollouts(rollout_entries(scenarios), key, model)
     labels = list(rollouts)

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import mujoco
 import numpy as np
 
+from jaxwalk.robot import element_names
 from jaxwalk.rotation import quat_to_mat  # noqa: F401 (also imported from here: jaxwalk.replay)
 from jaxwalk.xp import namespace
 
@@ -213,7 +215,7 @@ def rough(block_heights, block_length, block_width, start_x, n_rows=4) -> Terrai
 
 def rough_heights(key, max_height, n=N_BOXES):
     """Block heights ~ U(0, max_height) from a jax.random key."""
-    import jax
+    import jax  # JAX boundary: jaxwalk.terrain is host-side NumPy (the scenario library, tuning import it)
 
     return jax.random.uniform(key, (n,), minval=0.0, maxval=max_height)
 
@@ -304,9 +306,7 @@ def foothold_ok(terrain: Terrain, x, y, yaw=0.0, lateral_offset=0.0, margin=0.0,
 
 def terrain_geom_ids(model) -> np.ndarray:
     """Geom ids of ``terrain_0..7`` in an MjModel or mjx.Model."""
-    from jaxwalk.sensors import _names
-
-    names = _names(model, "geom")
+    names = element_names(model, "geom")
     missing = [g for g in TERRAIN_GEOMS if g not in names]
     if missing:
         raise ValueError(f"model has no terrain geoms {missing}")
@@ -356,6 +356,4 @@ def apply_terrain(model, terrain: Terrain):
 
 def disable_midphase(model) -> None:
     """Turn MuJoCo C's static midphase BVH off (needed after moving world geoms)."""
-    import mujoco
-
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MIDPHASE)

@@ -38,7 +38,7 @@ def namespace(*arrays: Any):
         elif hasattr(a, "__dataclass_fields__"):
             stack.extend(getattr(a, f) for f in a.__dataclass_fields__)
         elif is_jax(a):
-            import jax.numpy as jnp
+            import jax.numpy as jnp  # JAX boundary: a JAX array exists, so JAX is loaded; the NumPy runtime never gets here
 
             return jnp
     return np

@@ -86,7 +86,7 @@ def analytic_evaluator(space: SearchSpace, *, optimum=None, curvature=None, nois
     mean noise; ``grad_scale`` != 1 or ``grad_nan`` corrupt its gradient (custom JVP) to exercise
     the gradient check and the non-finite refusal.
     """
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
     import jax.numpy as jnp
 
     d = space.d

@@ -11,6 +11,7 @@ Every key is checked: an unknown key, a wrong type or a value out of range is re
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -372,7 +373,7 @@ def _ankle_range(r: _Reader, t: dict, path: str):
     """``ankle_kp_scale = [lo, hi]`` of a scenario table, or None."""
     if "ankle_kp_scale" not in t:
         return None
-    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX  # JAX: only for jobs that use the key
+    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX  # JAX boundary: only jobs that use the key load JAX
 
     v = t.pop("ankle_kp_scale")
     ok = isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
@@ -515,8 +516,6 @@ def load(path) -> Job:
 
 def replace(job: Job, **sections) -> Job:
     """A copy of ``job`` with dataclass fields replaced (``optimizer={"generations": 2}`` merges)."""
-    import dataclasses
-
     kw = {}
     for k, v in sections.items():
         cur = getattr(job, k)

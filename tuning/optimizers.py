@@ -68,20 +68,20 @@ STD_BOUNDS = (1e-12, 1.0)  # step size in box widths (assumption: no search step
 
 
 def _normal(key, shape) -> np.ndarray:
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return np.asarray(jax.random.normal(key, shape), np.float64)
 
 
 def _to_numpy_tree(tree):
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.tree_util.tree_map(lambda a: np.asarray(a), tree)
 
 
 def _on_cpu():
     """Run the strategy on the CPU device (the same numbers on a GPU machine and a CPU one)."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     try:
         return jax.default_device(jax.devices("cpu")[0])
@@ -92,7 +92,7 @@ def _on_cpu():
 # ------------------------------------------------------------------------------------------ fitness shaping
 def _valid_ranks(fitness):
     """(ok, r): r = 0-based rank among the finite entries (ties averaged), failed entries after them."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
     import jax.numpy as jnp
 
     ok = jnp.isfinite(fitness)
@@ -101,7 +101,7 @@ def _valid_ranks(fitness):
 
 def masked_weights(population, fitness, state, params):
     """CMA-ES / Sep-CMA-ES: ``w_i = weights[rank of i among the valid]``, 0 for a failed candidate."""
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     ok, r = _valid_ranks(fitness)
     return jnp.where(ok, params.weights[r.astype(jnp.int32)], 0.0)
@@ -110,7 +110,7 @@ def masked_weights(population, fitness, state, params):
 def masked_centred_utilities(population, fitness, state, params):
     """SNES: the utilities of the valid candidates' ranks, minus their mean over the valid (sum 0), 0
     for a failed one (evosax's utilities already sum to 0 when every candidate is valid)."""
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     ok, r = _valid_ranks(fitness)
     u = jnp.where(ok, params.weights[r.astype(jnp.int32)], 0.0)
@@ -120,7 +120,7 @@ def masked_centred_utilities(population, fitness, state, params):
 
 def masked_centred_ranks(population, fitness, state, params):
     """OpenAI-ES: ``u_i = r_i / (n_valid - 1) - 1/2`` over the valid (best -1/2), 0 for a failed one."""
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     ok, r = _valid_ranks(fitness)
     n = jnp.sum(ok)
@@ -132,7 +132,7 @@ def masked_centred_ranks(population, fitness, state, params):
 def _strategy(kind: str, dim: int, population: int, sigma0=None, learning_rate=None):
     """One evosax strategy object per configuration (``sigma0`` / ``learning_rate``: OpenAI-ES only,
     they are baked into its ``std_schedule`` / optax optimizer): its jitted ask/tell compile once."""
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
     import optax
     from evosax.algorithms import CMA_ES, SNES, Open_ES, Sep_CMA_ES
 
@@ -165,7 +165,7 @@ class EvosaxES:
         if kind == "openai_es" and lam % 2:
             raise ValueError(f"openai_es needs an even population (antithetic pairs), got {lam}")
         repair(np.zeros(1), boundary)  # refuses an unknown boundary mode now, not at the first ask
-        import jax.numpy as jnp
+        import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
         self.kind, self.n, self.P, self.sigma0, self.boundary = kind, n, lam, float(sigma0), boundary
         es_args = (float(sigma0), float(learning_rate)) if kind == "openai_es" else ()
@@ -237,20 +237,20 @@ class GradientDescent:
     """Projected ``optax.adam`` on [0, 1]^d: ``theta <- clip(theta + adam(grad), 0, 1)``."""
 
     def __init__(self, dim: int, learning_rate: float = 0.05):
-        import optax
+        import optax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
         self.n = int(dim)
         self.tx = optax.adam(learning_rate)
 
     def init(self, x0) -> GradState:
-        import jax.numpy as jnp
+        import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
         theta = np.asarray(x0, np.float64).reshape(self.n)
         return GradState(theta, _to_numpy_tree(self.tx.init(jnp.asarray(theta, jnp.float32))),
                          np.asarray(0, np.int64))
 
     def step(self, state: GradState, grad) -> GradState:
-        import jax.numpy as jnp
+        import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
         import optax
 
         g = np.asarray(grad, np.float64)
@@ -284,14 +284,14 @@ def make(job, dim: int):
 # ------------------------------------------------------------------------------------------ checkpoint io
 def state_to_arrays(state) -> list:
     """Flatten a state pytree to its NumPy leaves (exact, dtype preserved)."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return [np.asarray(a) for a in jax.tree_util.tree_leaves(state)]
 
 
 def state_from_arrays(template, arrays) -> Any:
     """Rebuild a state with the structure of ``template`` from :func:`state_to_arrays` leaves."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     leaves, treedef = jax.tree_util.tree_flatten(template)
     if len(leaves) != len(arrays):

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 import json
 import math
 import os
@@ -41,13 +42,16 @@ from pathlib import Path
 from typing import Any, Callable, NamedTuple, Optional
 
 import numpy as np
+import yaml
 
+from jaxwalk import export as EX
 from jaxwalk import params as JP
+from tuning import evaluators as EV
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
 from tuning import scenarios as MIX
-from tuning.job import Job
-from tuning.space import SearchSpace
+from tuning.job import Job, JobError, load, parse_path
+from tuning.space import Dim, SearchSpace
 
 CHECKPOINT_FORMAT = 2  # 2: evosax optimizer states (format 1 held the hand-written CMA-ES / OpenAI-ES states)
 TRAIN_STREAM, FD_STREAM, HELDOUT_STREAM = 0, 1, 2
@@ -83,7 +87,7 @@ class RunResult(NamedTuple):
 # ------------------------------------------------------------------------------------------ keys
 def generation_key(seed: int, generation: int, stream: int = TRAIN_STREAM):
     """Key of one generation: ``fold_in(fold_in(PRNGKey(seed), stream), generation)``."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(int(seed)), stream), int(generation))
 
@@ -168,6 +172,7 @@ class _Progress:
             mode = "rich" if sys.stdout.isatty() else "plain"
         if mode == "rich":
             try:
+                # optional: rich (without it the progress is plain lines)
                 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
                 self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -200,7 +205,7 @@ def gradient_check(loss_fn: Callable, theta, grad, eps: float, rtol: float, atol
     ``theta`` must keep ``theta +- eps v`` inside [0, 1]^d. The tolerance adds the round-off of
     the difference quotient, ``10 max|L| eps_mach / eps``. Raises :class:`GradientCheckError`.
     """
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     theta = jnp.asarray(theta)
     d = theta.shape[0]
@@ -268,7 +273,6 @@ def export_best(job: Job, params: JP.Params, space: SearchSpace, out_dir: Path, 
                 if stale:
                     say(f"export: removed this run's earlier {fmt} files {', '.join(stale)} from {out_dir}")
         return info
-    import yaml
 
     out_dir.mkdir(parents=True, exist_ok=True)
     leaves = {}
@@ -296,8 +300,6 @@ def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: s
 
 def _accepts(fn: Callable, name: str) -> bool:
     """Whether ``fn`` takes the keyword ``name`` (evaluators and hooks written before it existed do not)."""
-    import inspect
-
     try:
         ps = inspect.signature(fn).parameters.values()
     except (TypeError, ValueError):
@@ -353,13 +355,13 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: MIX.ScenarioSet, key
 
 # ------------------------------------------------------------------------------------------ helpers
 def _stack_params(items) -> JP.Params:
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.tree_util.tree_map(lambda *a: np.concatenate(a, axis=0), *items)
 
 
 def _preset_batch(preset: str, dtype) -> JP.Params:
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.tree_util.tree_map(lambda a: np.asarray(a, dtype)[None], JP.as_arrays(JP.default_params(preset)))
 
@@ -411,7 +413,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     prints "already finished" and returns that report without evaluating anything, unless
     ``redo_heldout``: then the held-out comparison, export and replay are done again.
     """
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -421,9 +423,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     scen = job.scenarios
     weights = scen.rollout_weights()
     if evaluator is None:
-        from tuning.evaluators import sim_evaluator
-
-        evaluator = sim_evaluator(job)
+        evaluator = EV.sim_evaluator(job)
     state = opt.init(space.initial_unit())
     start, history = 0, []
     best = {"unit": space.initial_unit(), "key": np.full(1, np.inf), "generation": -1, "score": float("nan"),
@@ -530,7 +530,7 @@ def _finished_report(out: Path, job: Job) -> Optional[dict]:
 def _gradient_generation(job, space, opt, state, evaluator, key, g):
     """One projected-adam step on the differentiable loss ``evaluator(params, scenarios, key,
     differentiable=True)``; the generation's single candidate is the pre-step theta."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
     import jax.numpy as jnp
 
     o = job.optimizer
@@ -667,7 +667,7 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
             progress: str = "auto") -> dict:
     """Held-out comparison (with intervals and the verdict), report.json, printed table, export of
     the held-out winner among the searched candidates, and the replay hook."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     say = (lambda m: None) if progress == "none" else (lambda m: print(m, flush=True))  # noqa: E731
     h = job.heldout
@@ -773,9 +773,6 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
 
 def _space_from_job_json(jd: dict) -> SearchSpace:
     """The search space of a run from its ``job.json`` (``Job.to_dict``)."""
-    from tuning.job import parse_path
-    from tuning.space import Dim
-
     dims = []
     for sp in jd["search"]:
         leaf, index = parse_path(sp["path"])
@@ -788,8 +785,6 @@ def run_params(run_dir):
     """The exported candidate of a finished tuning run, exactly as it was evaluated, rebuilt from
     ``report.json`` (its unit coordinates) and ``job.json``: a :class:`jaxwalk.export.Exported` with
     format ``"run"``. For ``jaxwalk export RUN_DIR`` (e.g. ``--force`` past a refusal) and the replay."""
-    from jaxwalk.export import Exported
-
     run_dir = Path(run_dir)
     try:
         rep = json.loads((run_dir / "report.json").read_text())
@@ -805,7 +800,7 @@ def run_params(run_dir):
     verdict = (rep.get("verdict") or {}).get("statement", "")
     prov = {"job": jd["name"], "held_out_score": exp.get("held_out_score"),
             "notes": f"tuning run {run_dir}: {exp['name']}, the held-out winner among the searched candidates. {verdict}"}
-    return Exported(params, jd["controller"], "run", prov)
+    return EX.Exported(params, jd["controller"], "run", prov)
 
 
 def render_replay(run_dir) -> dict:
@@ -818,8 +813,7 @@ def render_replay(run_dir) -> dict:
     differently; where a re-simulated rollout's success differs from the run's held-out result the
     returned ``mismatch`` says so (and the recording carries the re-simulated outcome).
     """
-    from jaxwalk import export as EX
-    from jaxwalk import sim
+    from jaxwalk import sim  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     run_dir = Path(run_dir)
     req_path = run_dir / "replay" / "replay_request.json"
@@ -839,7 +833,7 @@ def render_replay(run_dir) -> dict:
     else:  # the export was refused (export range, stability onset): the candidate from the report
         params = run_params(run_dir).params
     entries = tuple(MIX.entry_from_dict(e) for e in req["scenarios"])
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     key = jnp.asarray(np.asarray(req["key"], np.uint32))
     print(f"replay: re-simulating {len(req['rollouts'])} held-out rollouts ({', '.join(req['rollouts'])}) of {run_dir}",
@@ -876,9 +870,6 @@ def format_table(job: Job, rows: list) -> str:
 
 def main_tune(args) -> int:
     """``jaxwalk tune JOB.toml --out DIR [--resume] [--evaluator sim|analytic] [--progress ...]``."""
-    from tuning import evaluators as EV
-    from tuning.job import JobError, load
-
     max_wall = getattr(args, "max_wall", None)
     if getattr(args, "redo_heldout", False) and not args.resume:
         print("jaxwalk tune: --redo-heldout redoes a finished run's held-out comparison: give --resume too",

@@ -167,7 +167,7 @@ class SearchSpace:
 
     def params_single(self, u) -> JP.Params:
         """(d,) unit coordinates (JAX, traceable: for ``jax.grad``) -> one Params (no candidate axis)."""
-        import jax.numpy as jnp
+        import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
         vals = self.eval_values(u)
         dt = vals.dtype

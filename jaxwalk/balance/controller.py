@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 from jaxwalk.balance import robotis as _robotis
 from jaxwalk.balance import thesis as _thesis
 from jaxwalk.balance.core import BalanceState, diagnostics, init_balance_state, poses_of
@@ -46,8 +48,6 @@ def init_state(params, ref=None, meas=None, q0=None, xp=None, dtype=None) -> Con
     else the ROBOTIS initial pose). ``xp``/``dtype``: array namespace and float dtype (default:
     from ``ref``/``meas``, else NumPy float64).
     """
-    import numpy as np
-
     if xp is None:
         xp = fast_namespace(ref, meas, q0)
     if dtype is None:

@@ -53,8 +53,12 @@ from __future__ import annotations
 
 from typing import NamedTuple, Optional
 
+import mujoco
 import numpy as np
 
+from jaxwalk import servo as SV
+from jaxwalk.gait.generator import GaitConfig
+from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.kinematics import (
     ANKLE_LENGTH,
     CALF_LENGTH,
@@ -67,6 +71,7 @@ from jaxwalk.kinematics import (
     legs_ik,
     rpy_to_matrix,
 )
+from jaxwalk.robot import leg_dof_adr, leg_qpos_adr, load_model
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
 
 DT = 0.008
@@ -143,10 +148,6 @@ def planned_qpos(model, ref, cob_offset=(0.0, 0.0)):
     The base from the CoB pose (pelvis 0.093 m above the hip centre, same axes), the legs by
     :func:`jaxwalk.kinematics.legs_ik`, every other joint (the rubber sole's hinges) at 0.
     """
-    import mujoco
-
-    from jaxwalk.robot import leg_qpos_adr
-
     cob = np.array(ref.cob_pos, np.float64)
     rpy = np.asarray(ref.cob_rpy, np.float64)
     yaw = rpy[:, 2]
@@ -177,8 +178,6 @@ def planned_qpos(model, ref, cob_offset=(0.0, 0.0)):
 def finite_differences(model, qpos, dt=DT, smooth=0.04):
     """qvel, qacc (n, nv): central differences of ``qpos`` (``mj_differentiatePos``), zero at both ends;
     qacc averaged over a centred window of ``smooth`` s (odd number of ticks, 0: none)."""
-    import mujoco
-
     n = qpos.shape[0]
     vmid = np.zeros((max(n - 1, 0), model.nv))
     for k in range(n - 1):
@@ -203,8 +202,6 @@ def inverse_dynamics(model, qpos, qvel, qacc, moving_foot):
     ``moving_foot`` (n,): the swing foot per tick (STANDING: both feet on the ground). Returns
     ``(tau (n, nv), share (n, 2), cop (n, 2, 2), base_residual)``.
     """
-    import mujoco
-
     m = model
     dis = mujoco.mjtDisableBit
     old = int(m.opt.disableflags)
@@ -271,10 +268,6 @@ def plan_torques(plan, config=None, model=None, cob_offset=(0.0, 0.0), smooth=0.
     ``model``: a MuJoCo C model (default ``jaxwalk.robot.load_model("johnny5")``, the 48.5 kg robot
     with the rubber sole); ``limit`` (12,) N m overrides its ``actuator_forcerange``.
     """
-    from jaxwalk.gait.generator import GaitConfig
-    from jaxwalk.gait.numpy_generator import generate_numpy
-    from jaxwalk.robot import load_model
-
     config = config or GaitConfig()
     model = model if model is not None else load_model("johnny5")
     ref = generate_numpy(plan, config, n_ticks)
@@ -283,9 +276,6 @@ def plan_torques(plan, config=None, model=None, cob_offset=(0.0, 0.0), smooth=0.
 
 def reference_torques(plan, ref, model, cob_offset=(0.0, 0.0), smooth=0.04, limit=None, dt=DT) -> TorqueReport:
     """:func:`plan_torques` of an already generated reference ``ref`` (S_global, NumPy) of ``plan``."""
-    from jaxwalk import servo as SV
-    from jaxwalk.robot import leg_dof_adr
-
     qpos, ok, q, hip_ankle = planned_qpos(model, ref, cob_offset)
     qvel, qacc = finite_differences(model, qpos, dt, smooth)
     mf = np.asarray(ref.moving_foot)

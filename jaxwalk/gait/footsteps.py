@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxwalk.gait import swing as sw
 from jaxwalk.kinematics import ANKLE_LENGTH, CALF_LENGTH, INITIAL_COB_HEIGHT, LEG_SIDE_OFFSET, THIGH_LENGTH
 from jaxwalk.types import LEFT_SWING, RIGHT_SWING, STANDING
 from jaxwalk.xp import namespace
@@ -241,8 +242,6 @@ def validate_plan(plan: FootstepPlan, limits: PlanLimits = PlanLimits(), variant
                                  f"{_LIMIT_TEXT[name](limits)}")
             raise ValueError(f"step {j}: {name} (value {_show_array(np.asarray(values[name])[j])}): {_LIMIT_TEXT[name](limits)}")
     if check_swing:
-        from jaxwalk.gait import swing as sw
-
         info = swing_inputs(plan)
         tim = step_timing(plan)
         if variant == "thesis":
@@ -594,7 +593,7 @@ def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, sta
     if isinstance(extra_step, str):
         if extra_step != "auto":
             raise ValueError(f"extra_step={extra_step!r} must be a length in m or 'auto'")
-        from jaxwalk.gait.stair_options import auto_extra_step
+        from jaxwalk.gait.stair_options import auto_extra_step  # import cycle: stair_options imports footsteps
 
         extra_step = auto_extra_step(tread, margin_x=margin_x)
     room = tread - (FOOT_FRONT + FOOT_BACK) - 2.0 * margin_x

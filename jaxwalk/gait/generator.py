@@ -49,6 +49,7 @@ from jaxwalk.types import (
     VerticalMotion,
     ZmpReference,
 )
+from jaxwalk.xp import namespace
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,7 +147,7 @@ def generate(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Opt
     trajectory/bypass point cannot be realised. JAX: :func:`generate_xp` with ``jax.numpy`` and the
     ``lax.scan`` preview control :func:`~jaxwalk.gait.zmp_preview.preview_scan`.
     """
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
 
     return generate_xp(plan, config, n_ticks, xp=jnp, preview=preview_scan)
 
@@ -274,8 +275,6 @@ def to_robot_frame(ref: GaitReference) -> GaitReference:
     any leading axes, with JAX or NumPy arrays. Without ``robot_pos`` the origin is the feet middle
     at the CoB height.
     """
-    from jaxwalk.xp import namespace
-
     xp = namespace(ref.cob_pos)
     o = ref.robot_pos
     if o is None:

@@ -33,6 +33,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from jaxwalk.gait.footsteps import FOOT_BACK, FOOT_FRONT
+from jaxwalk.gait.swing import swap_profile
 from jaxwalk.types import RIGHT_SWING, STANDING
 from jaxwalk.xp import namespace
 
@@ -79,8 +81,6 @@ def apply_cob_drop(plan, cob_drop=0.0, min_rise=0.01):
 
 def lean_profile(t, step_start, step_end, j, plan, lean=0.0, lead_lean=0.0, min_rise=0.01):
     """CoB pitch feed-forward [rad] (n,) at ticks ``t`` of steps ``j`` (the module doc's profiles)."""
-    from jaxwalk.gait.swing import swap_profile
-
     upper, lower = support_levels(plan, min_rise)
     amp = lean * upper + lead_lean * lower
     return swap_profile(t, step_start, step_end, amp[j])
@@ -123,6 +123,8 @@ def auto_step_times(plan, config=None, model=None, speed_margin=0.8, torque_marg
     still exceeded after ``iterations`` or at the cap: refuse such a plan with
     :func:`jaxwalk.gait.feasibility.check_torques`.
     """
+    # MuJoCo boundary: the generator imports this module, and the NumPy runtime plans without MuJoCo
+    # (feasibility's inverse dynamics need it; feasibility also imports the generator)
     from jaxwalk.gait import feasibility as F
     from jaxwalk.robot import load_model
 
@@ -160,8 +162,6 @@ def auto_extra_step(tread, max_climb=0.25, margin_x=0.01):
     tread centre, so the sole (0.22 m) must fit: ``extra_step <= tread - 0.22 - 2 margin_x``;
     a ``ValueError`` names the values otherwise.
     """
-    from jaxwalk.gait.footsteps import FOOT_BACK, FOOT_FRONT
-
     e = max(0.0, float(tread) - float(max_climb))
     room = float(tread) - (FOOT_FRONT + FOOT_BACK) - 2.0 * margin_x
     if e > room + 1e-12:

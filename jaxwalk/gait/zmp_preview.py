@@ -176,7 +176,7 @@ def preview_scan(gains: PreviewGains, p_ref_ext, x0=None):
     The last N samples are only previewed. Returns ``(x (n, 2, 3), zmp_model (n, 2))``: CoM
     position/velocity/acceleration and the cart-table ZMP (eq. 2.3) of ticks 0..n-1.
     """
-    import jax
+    import jax  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
     import jax.numpy as jnp
 
     p_ref_ext = jnp.asarray(p_ref_ext)

@@ -36,6 +36,7 @@ import numpy as np
 
 from jaxwalk.balance import control_tick, init_state
 from jaxwalk.balance.startup import UPDATING_DURATION, blend_factor, startup_params
+from jaxwalk.export import load
 from jaxwalk.gait.generator import GaitConfig, to_robot_frame
 from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.params import Params, as_arrays, validate
@@ -115,8 +116,6 @@ class Runtime:
     @classmethod
     def from_file(cls, path, **kw) -> "Runtime":
         """A runtime from an export (:func:`jaxwalk.export.load`): its parameters and controller kind."""
-        from jaxwalk.export import load
-
         ex = load(path)
         kw.setdefault("kind", ex.kind)
         return cls(ex.params, **kw)
