@@ -152,10 +152,13 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
 
 
 def put_model(model):
-    """``mjx.put_model`` of a MuJoCo model."""
-    from mujoco import mjx  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
+    """``mjx.put_model`` of a MuJoCo model on this process's first device. MJX's default,
+    ``jax.devices()[0]``, is process 0's device under ``jax.distributed``: another process could not
+    use a model there."""
+    import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
+    from mujoco import mjx
 
-    return mjx.put_model(model)
+    return mjx.put_model(model, device=jax.local_devices()[0])
 
 
 def mass_above_ft(model) -> float:
