@@ -3,7 +3,7 @@
 the ROBOTIS OPC defaults (and the zero preset) on worlds neither the search nor the held-out
 comparison saw, on every Outcome metric, plus two runs outside the job's scenario.
 
-    PYTHONPATH=. python experiments/quickstart_check.py [--export DIR] [--rollouts 32] [--seed 7] [--json OUT]
+    python experiments/quickstart_check.py [--export DIR] [--rollouts 32] [--seed 7] [--json OUT]
 
 1. ``short_walk`` with the thesis faults, ``--rollouts`` worlds from ``--seed`` (the job's own
    scenario, fresh worlds): success, failures, and the median of every metric; the paired
@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 EXPORT = ROOT / "experiments/results/tuning/quickstart_cpu/export"
 FIELDS = ("cob_rms_error", "time_at_torque_limit", "time_tipping", "max_tilt", "peak_landing_fz", "peak_torque",
           "time_over_continuous", "min_zmp_margin", "distance")
@@ -43,7 +42,7 @@ def main(argv=None) -> int:
     from jaxwalk import export as EX
     from jaxwalk import params as JP
     from jaxwalk import sim
-    from tuning import scenarios as SC
+    from tuning import scenarios as MIX
 
     sets = {"OPC (preset:robotis)": JP.default_params("robotis"), "quickstart export": EX.load_params(Path(a.export)),
             "zero": JP.default_params("zero")}
@@ -59,7 +58,7 @@ def main(argv=None) -> int:
     report = {"export": str(a.export), "sets": names, "runs": []}
     for scen, noise, n, seed in runs:
         t0 = time.perf_counter()
-        ss = SC.ScenarioSet((SC.ScenarioEntry(scen, 1.0, n, noise, noise, noise, noise),))
+        ss = MIX.ScenarioSet((MIX.ScenarioEntry(scen, 1.0, n, noise, noise, noise, noise),))
         out = sim.evaluate(batch, ss, jax.random.PRNGKey(seed), controller="robotis", chunk=16)
         wall = time.perf_counter() - t0
         ok = np.asarray(out.success, bool)

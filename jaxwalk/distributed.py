@@ -24,6 +24,8 @@ from __future__ import annotations
 import itertools
 import os
 import re
+import socket
+import time
 from typing import Mapping, Optional
 
 ENV_COORDINATOR, ENV_NUM_PROCESSES = "JAXWALK_COORDINATOR", "JAXWALK_NUM_PROCESSES"
@@ -103,9 +105,6 @@ def _check_coordinator(addr: str, process_id: int, timeout: float) -> None:
     """Fail with one line where JAX would abort the process (its client ends a failed connection
     with a C++ check failure, no Python exception): an unknown host, a coordinator port already in
     use on process 0's host, a coordinator that no other process can reach within ``timeout``."""
-    import socket
-    import time
-
     host, port = addr.rsplit(":", 1)
     host, port = host.strip("[]"), int(port)
     try:
@@ -143,7 +142,7 @@ def initialize(env: Optional[Mapping] = None) -> tuple:
     unreachable within the timeout. Past that point JAX itself ends a process whose peers do not
     come or die (a C++ check failure naming DEADLINE_EXCEEDED, after the timeout, or after its
     100 s heartbeat once running)."""
-    import jax
+    import jax  # JAX boundary: the CLI imports this module; JAX loads when a process joins or asks
     from jax._src import xla_bridge  # the backends must not exist yet (jax.distributed's own rule)
 
     kw = settings(env)
@@ -165,7 +164,7 @@ def initialize(env: Optional[Mapping] = None) -> tuple:
 
 def is_writer() -> bool:
     """Whether this process writes files and the console: process 0 (every single-process run)."""
-    import jax
+    import jax  # JAX boundary: the CLI imports this module; JAX loads when a process joins or asks
 
     return jax.process_index() == 0
 
@@ -179,10 +178,10 @@ def barrier(tag: str) -> None:
     The coordination service's barrier, with :data:`BARRIER_TIMEOUT_S`: the collectives themselves
     wait less for a late peer (on CPU, Gloo gives up after 30 s, and one process may still be
     compiling while another is done). Every process calls the barriers in the same order."""
-    import jax
+    import jax  # JAX boundary: the CLI imports this module; JAX loads when a process joins or asks
 
     if jax.process_count() == 1:
         return
-    from jax._src import distributed as jd
+    from jax._src import distributed as jd  # JAX's coordination client (set by jax.distributed.initialize)
 
     jd.global_state.client.wait_at_barrier(f"jaxwalk:{tag}:{next(_BARRIERS)}", BARRIER_TIMEOUT_S * 1000)

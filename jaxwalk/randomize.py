@@ -44,6 +44,8 @@ import numpy as np
 
 from jaxwalk import sensors as S
 from jaxwalk import terrain as T
+from jaxwalk.robot import element_names
+from jaxwalk.types import NOISE_LEVELS, Noise
 from jaxwalk.xp import namespace
 
 Array = Any
@@ -205,6 +207,29 @@ def none_spec(terrain: TerrainSpec = TerrainSpec(height_error=0.0, x_error=0.0))
                      pushes=PushSpec(prob=0.0))
 
 
+def level_spec(sensor: Noise | str = Noise.NONE, model_errors: Noise | str = Noise.NONE,
+               terrain_error: Noise | str = Noise.NONE, pushes: Noise | str = Noise.NONE,
+               ankle_kp_scale: Optional[Range] = None) -> WorldSpec:
+    """A WorldSpec with each distribution at a :class:`jaxwalk.types.Noise` level: ``"thesis"`` takes it from
+    :func:`default_spec` (the thesis magnitudes), ``"none"`` from :func:`none_spec` (off).
+
+    ``terrain_error`` decides only whether the physics sees the planned terrain perturbed (+-2 cm
+    heights, +-1 cm position); the planned terrain is the scenario's. ``ankle_kp_scale = (lo, hi)``
+    widens the ankle servos' stiffness range on top of ``model_errors``
+    (:attr:`ModelSpec.ankle_kp_scale`)."""
+    levels = dict(sensor=sensor, model_errors=model_errors, terrain_error=terrain_error, pushes=pushes)
+    bad = {k: v for k, v in levels.items() if v not in NOISE_LEVELS}
+    if bad:
+        raise ValueError(f"levels {bad}: expected one of {NOISE_LEVELS}")
+    thesis, none = default_spec(), none_spec()
+    pick = lambda level: thesis if level == Noise.THESIS else none  # noqa: E731
+    model = pick(model_errors).model
+    if ankle_kp_scale is not None:
+        model = model._replace(ankle_kp_scale=tuple(float(a) for a in ankle_kp_scale))
+    return WorldSpec(sensor=pick(sensor).sensor, model=model, terrain=pick(terrain_error).terrain,
+                     pushes=pick(pushes).pushes)
+
+
 def thesis_terrains(**kw) -> TerrainSpec:
     """The thesis' test terrains mixed: stairs of 5/10/15 cm x 25 cm, the 5 cm plateau, slopes."""
     d = dict(kind_probs=(0.25, 0.35, 0.2, 0.2, 0.0))
@@ -291,7 +316,7 @@ def sample_model_errors(spec: ModelSpec, key, model) -> ModelErrors:
 
 def sole_dofs(model) -> Tuple[np.ndarray, np.ndarray]:
     """(joint ids, dof addresses) of the rubber sole's hinges; empty for the rigid sole."""
-    names = S._names(model, "jnt")
+    names = element_names(model, "jnt")
     jid = np.array([i for i, n in enumerate(names) if n.endswith(("_sole_pitch", "_sole_roll"))], int)
     return jid, (np.asarray(model.jnt_dofadr)[jid].astype(int) if jid.size else jid)
 
@@ -433,7 +458,7 @@ def _subtree_matrix(model) -> np.ndarray:
 
 
 def _contact_geom_ids(model) -> np.ndarray:
-    names = S._names(model, "geom")
+    names = element_names(model, "geom")
     return np.array([i for i, n in enumerate(names) if n.startswith(CONTACT_GEOM_PREFIXES)])
 
 

@@ -10,17 +10,35 @@ rubber sole's two joints follow each leg (r leg, r sole, l leg, l sole): ``leg_q
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from jaxwalk.kinematics import (  # noqa: F401  (re-exported public API)
-    ANKLE_LENGTH, CALF_LENGTH, FT_TO_SOLE, HIP_CENTRE_BELOW_PELVIS, INITIAL_COB_HEIGHT,
-    JOINT_LOWER, JOINT_SIGNS, JOINT_UPPER, LEG_JOINTS, LEG_SIDE_OFFSET, THIGH_LENGTH,
-    initial_pose_angles, leg_fk, leg_ik, legs_fk, legs_ik, matrix_to_rpy, rpy_to_matrix,
+    ANKLE_LENGTH,
+    CALF_LENGTH,
+    FT_TO_SOLE,
+    HIP_CENTRE_BELOW_PELVIS,
+    INITIAL_COB_HEIGHT,
+    JOINT_LOWER,
+    JOINT_SIGNS,
+    JOINT_UPPER,
+    LEG_JOINTS,
+    LEG_SIDE_OFFSET,
+    THIGH_LENGTH,
+    initial_pose_angles,
+    leg_fk,
+    leg_ik,
+    legs_fk,
+    legs_ik,
+    matrix_to_rpy,
+    rpy_to_matrix,
     within_limits,
 )
 from jaxwalk.types import Measurements
+from jaxwalk.xp import namespace
 
 VARIANTS = ("nominal", "johnny5")
 ASSETS_DIR = Path(os.environ.get("JAXWALK_ASSETS", Path(__file__).resolve().parents[1] / "assets"))
@@ -47,10 +65,15 @@ def model_path(variant: str = "johnny5") -> Path:
     return path
 
 
-def _joint_ids(model, joints) -> np.ndarray:
-    from jaxwalk.sensors import _names
+def element_names(model, kind: str) -> list:
+    """Names of the bodies/geoms/joints/... (``kind`` "body", "geom", "jnt", ...) of an MjModel or mjx.Model."""
+    adr = np.asarray(getattr(model, f"name_{kind}adr"))
+    raw = model.names if isinstance(model.names, (bytes, bytearray)) else bytes(np.asarray(model.names))
+    return [raw[a:raw.index(b"\0", a)].decode() for a in adr]
 
-    names = _names(model, "jnt")
+
+def _joint_ids(model, joints) -> np.ndarray:
+    names = element_names(model, "jnt")
     return np.array([names.index(j) for j in joints])
 
 
@@ -84,8 +107,6 @@ def sole_of(model) -> str:
 def _rigid_sole(xml: str) -> str:
     """The MJCF with the rubber sole's hinges removed (the sole plate welded to the foot) and the
     keyframe's qpos without their four coordinates."""
-    import re
-
     xml, n = re.subn(r'\s*<joint name="[rl]_sole_(pitch|roll)"[^>]*/>', "", xml)
     assert n == 4, n
     m = re.search(r'(<key name="init" qpos=")([^"]*)(")', xml)
@@ -105,10 +126,6 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
     in ``model.geom_pos`` are not found by its collision (0 contacts with a sole 5 mm inside a
     moved stair); MJX has no such cache and takes the batched fields directly.
     """
-    import re
-
-    import mujoco
-
     if sole not in SOLES:
         raise ValueError(f"sole={sole!r}: expected one of {SOLES}")
     xml = model_path(variant).read_text()
@@ -135,10 +152,10 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
 
 
 def put_model(model):
-    """``mjx.put_model`` of a MuJoCo model on this process's first device (imports JAX/MJX lazily).
-    MJX's default, ``jax.devices()[0]``, is process 0's device under ``jax.distributed``: another
-    process could not use a model there."""
-    import jax
+    """``mjx.put_model`` of a MuJoCo model on this process's first device. MJX's default,
+    ``jax.devices()[0]``, is process 0's device under ``jax.distributed``: another process could not
+    use a model there."""
+    import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
 
     return mjx.put_model(model, device=jax.local_devices()[0])
@@ -165,8 +182,6 @@ def true_measurements(sensordata, t=0.0) -> Measurements:
     (ROBOTIS ``ft_calibration_data.yaml`` ground default Fz = +210 N, ROBOTIS_STACK §1.4, §5.7);
     the walking module's Rx(pi) turns that into -m g / 2 in the z-up robot frame.
     """
-    from jaxwalk.xp import namespace
-
     xp = namespace(sensordata)
     s = xp.asarray(sensordata)
     L = SENSOR_LAYOUT
@@ -181,8 +196,6 @@ def true_measurements(sensordata, t=0.0) -> Measurements:
 # ---------------------------------------------------------------- facts and the standing check
 def model_facts(model) -> dict:
     """Total mass, sizes, leg joints and sensors of a model (``jaxwalk model``)."""
-    import mujoco
-
     return {
         "total_mass_kg": float(mujoco.mj_getTotalmass(model)),
         "mass_above_ft_kg": mass_above_ft(model),
@@ -218,8 +231,6 @@ def _stand_summary(pelvis_pos, pelvis_quat, sensordata, seconds: float, mass: fl
 
 def stand_check_c(model, seconds: float = 5.0) -> dict:
     """Hold the initial pose with the servos for ``seconds`` in MuJoCo C; log every 8 ms."""
-    import mujoco
-
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("init").id)
     n_sub = int(round(0.008 / model.opt.timestep))
@@ -234,8 +245,7 @@ def stand_check_c(model, seconds: float = 5.0) -> dict:
 
 def stand_check_mjx(model, seconds: float = 5.0) -> dict:
     """The same standing check in MJX (jit + lax.scan over 8 ms ticks of physics substeps)."""
-    import jax
-    import mujoco
+    import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
 
     mx = mjx.put_model(model)

@@ -1,6 +1,6 @@
 """Closed loop in MJX: GPG -> sensors with faults -> balance control -> IK -> servos -> physics.
 
-One pure rollout, ``rollout(params, scenario, key, cfg, mx) -> (Outcome, Log | None)``, is a
+One pure rollout, ``rollout(params, inputs, key, cfg, mx) -> (Outcome, Log | None)``, is a
 ``lax.scan`` over 8 ms control ticks (thesis Fig. 2.1/4.1) with ``cfg.n_substeps`` MJX steps per
 tick. Per tick:
 
@@ -26,18 +26,35 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
+from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
+import jax
+import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from mujoco import mjx
 
-from jaxwalk import gait, robot
+from jaxwalk import balance, gait, randomize, replay, robot, sensors
+from jaxwalk import params as P
+from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk import terrain as T
-from jaxwalk import scenarios as SC
-from jaxwalk.metrics import (FAIL_DIVERGED, FAIL_FALL, FAIL_INFEASIBLE, FAIL_NONE, FAIL_OVERLOAD, FAIL_SAFETY_STOP,
-                             TIP_MARGIN, Outcome)
+from jaxwalk.balance import startup as su
+from jaxwalk.distributed import barrier
+from jaxwalk.metrics import (
+    FAIL_DIVERGED,
+    FAIL_FALL,
+    FAIL_INFEASIBLE,
+    FAIL_NONE,
+    FAIL_OVERLOAD,
+    FAIL_SAFETY_STOP,
+    TIP_MARGIN,
+    Outcome,
+)
 from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
-from jaxwalk.types import LEFT_SWING, RIGHT_SWING
+from jaxwalk.types import CONTROLLERS, LEFT_SWING, NOISE_LEVELS, RIGHT_SWING, Controller, Noise
 
 DT = 0.008
 SERVOS = SV.SERVO_MODELS  # "spring" and jaxwalk.servo.VARIANTS
@@ -49,7 +66,7 @@ SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WID
 class SimConfig:
     """Static configuration of a batch of rollouts (hashable: a jit static argument)."""
 
-    controller: str = "robotis"  # "open_loop" | "robotis" | "thesis"
+    controller: Controller = Controller.ROBOTIS  # a string is taken as its Controller
     gait: gait.GaitConfig = gait.GaitConfig(variant="robotis")
     n_ticks: int = 1
     n_substeps: int = 4  # 2 ms physics steps per 8 ms tick
@@ -71,8 +88,9 @@ class SimConfig:
         return int(round(self.startup / DT))
 
     def __post_init__(self):
-        if self.controller not in SC.CONTROLLERS:
-            raise ValueError(f"controller={self.controller!r}: expected one of {SC.CONTROLLERS}")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller={self.controller!r}: expected one of {CONTROLLERS}")
+        object.__setattr__(self, "controller", Controller(self.controller))
         if self.n_ticks < 1 or self.n_substeps < 1:
             raise ValueError(f"n_ticks={self.n_ticks}, n_substeps={self.n_substeps}: both must be >= 1")
         if self.servo not in SERVOS:
@@ -81,8 +99,9 @@ class SimConfig:
             raise ValueError(f"startup={self.startup} s: must be a multiple of {DT} s in [0, {MAX_STARTUP:g}]")
 
 
-class Scenario(NamedTuple):
-    """Per-rollout inputs (a pytree: every leaf gets the batch axis)."""
+class RolloutInputs(NamedTuple):
+    """Per-rollout inputs (a pytree: every leaf gets the batch axis): a scenario's plan and start
+    (:mod:`jaxwalk.scenarios`) in one sampled world."""
 
     plan: gait.FootstepPlan
     world: object  # jaxwalk.randomize.WorldParams (faults, model errors, terrain, pushes)
@@ -127,9 +146,7 @@ def controller_gait(controller: str, gait_variant: Optional[str] = None) -> gait
 
 
 def default_params(controller: str):
-    from jaxwalk.params import controller_preset, default_params as dp
-
-    return dp(controller_preset(controller))
+    return P.default_params(P.controller_preset(controller))
 
 
 # ------------------------------------------------------------------------------------ one rollout
@@ -137,8 +154,6 @@ def _contact_cop(m, d, sole_geoms, sole_pos, sole_mat, side_sign):
     """True CoP of one foot from MJX's contact forces: the normal-force-weighted mean of its sole
     contacts (world), the total normal force, and the signed distance of the CoP to the sole
     edge in the foot frame (> 0 inside; sole centre 0.014 m outboard)."""
-    import jax.numpy as jnp
-
     c = d._impl.contact
     addr = np.asarray(c.efc_address)  # static layout: 2 (condim - 1) pyramid rows per contact
     rows = addr[:, None] + np.arange(4)[None, :]
@@ -161,8 +176,6 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     :func:`jaxwalk.servo.servo_step` drives per substep. The world's servo errors act on the loops:
     ``kp_scale`` on the position loop, ``kv_scale`` on the velocity PI, ``torque_scale`` on the limit;
     ``joint_offset`` is passed to the servo as its calibration error."""
-    import jax.numpy as jnp
-
     s0 = SV.default_servo(variant=variant)
     f32 = m.actuator_gainprm.dtype
     sp = SV.ServoParams(*[jnp.asarray(a, f32) for a in s0])
@@ -177,7 +190,7 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     return sp, m
 
 
-def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
+def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     """One closed-loop rollout; pure (vmap/jit it). Returns ``(Outcome, Log or None)``.
 
     The first ``cfg.startup`` s (plan time ``[-startup, 0)``) are the robot's start-up: it stands on
@@ -189,13 +202,6 @@ def rollout(params, scenario: Scenario, key, cfg: SimConfig, mx):
     model errors, terrain error, pushes), so the rollout is replayed exactly from that record;
     ``key`` is accepted for the batched signature and not used.
     """
-    import jax
-    import jax.numpy as jnp
-    from mujoco import mjx
-
-    from jaxwalk import balance, randomize, sensors
-    from jaxwalk.balance import startup as su
-
     world = scenario.world
     m = randomize.apply_world(mx, world)
     dyn = cfg.servo != "spring"
@@ -378,13 +384,8 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     Plans are padded to a common length; rollout ``r`` (scenario-major order) gets the world
     ``sample_world(spec, fold_in(key, r))`` of its entry's spec, with its terrain set to the
     scenario's (what the plan was made for) and the scenario's deterministic pushes. Returns
-    ``(Scenario batch, n_ticks, scenario name per rollout)``.
+    ``(RolloutInputs batch, n_ticks, scenario name per rollout)``.
     """
-    import jax
-    import jax.numpy as jnp
-
-    from jaxwalk import randomize
-
     defs = [SC.get(nm) for nm, _, _ in entries]
     counts = [int(c) for _, _, c in entries]
     if any(c < 1 for c in counts):
@@ -417,23 +418,19 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     plan_b = jax.tree.map(lambda x: jnp.asarray(x)[idx], stacked)
     z0 = jnp.asarray(np.array([d.z0 for d in defs], np.float32)[idx])
     tilt0 = jnp.zeros((len(idx), 2), jnp.float32)
-    return Scenario(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
+    return RolloutInputs(plan=plan_b, world=worlds, z0=z0, tilt0=tilt0), n_ticks, [defs[i].name for i in idx]
 
 
-def noise_spec(noise: str):
+def noise_spec(noise: Noise | str):
     """The WorldSpec of a noise level: ``"none"`` (all faults off) or ``"thesis"`` (thesis magnitudes)."""
-    from jaxwalk import randomize
-
-    if noise not in SC.NOISE:
-        raise ValueError(f"noise={noise!r}: expected one of {SC.NOISE}")
+    if noise not in NOISE_LEVELS:
+        raise ValueError(f"noise={noise!r}: expected one of {NOISE_LEVELS}")
     return randomize.none_spec() if noise == "none" else randomize.default_spec()
 
 
 def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=None, t_end=None):
     """``n`` rollouts cycling over ``names`` with worlds from the noise spec; world i from
-    ``fold_in(PRNGKey(seed), i)``. Returns ``(Scenario batch, n_ticks, names per rollout)``."""
-    import jax
-
+    ``fold_in(PRNGKey(seed), i)``. Returns ``(RolloutInputs batch, n_ticks, names per rollout)``."""
     spec = noise_spec(noise)
     if n < 1:
         raise ValueError(f"batch={n} must be >= 1")
@@ -448,9 +445,6 @@ def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=Non
 
 
 def _cycled(order, spec, seed, model, n_steps, t_end):
-    import jax
-    import jax.numpy as jnp
-
     uniq = list(dict.fromkeys(order))
     scen, n_ticks, per = build_rollouts([(nm, spec, order.count(nm)) for nm in uniq], jax.random.PRNGKey(seed),
                                         model, n_steps, t_end)
@@ -470,13 +464,22 @@ def _model(variant: str, sole: str = "rubber"):
     return _MODELS[variant, sole]
 
 
+def rollout_entries(mix) -> list:
+    """The ``[(scenario name, WorldSpec, count), ...]`` entries of :func:`build_rollouts` from ``mix``:
+    such a list itself, or an object that gives it by ``mix.rollout_entries()`` (an application's
+    scenario mix, e.g. a tuning job's; the library does not know its type)."""
+    fn = getattr(mix, "rollout_entries", None)
+    return list(fn() if callable(fn) else mix)
+
+
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
              servo: Optional[str] = None, sole: str = "rubber"):
-    """Tuning evaluator (``tuning.evaluators.sim_evaluator``): every candidate on the same rollouts.
+    """Every candidate on the same rollouts (the tuning evaluator: ``tuning.evaluators.sim_evaluator``).
 
-    ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: a
-    ``tuning.scenarios.ScenarioSet`` (R rollouts, scenario-major); ``key``: the worlds' key (the
+    ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: the
+    rollout entries ``[(scenario name, WorldSpec, count), ...]`` of :func:`build_rollouts` (or a mix
+    that gives them, :func:`rollout_entries`; R rollouts, scenario-major); ``key``: the worlds' key (the
     same key gives every candidate the same R worlds: common random numbers). Returns an
     :class:`Outcome` of (P, R) arrays. ``differentiable=True``: ``params_batch`` is one Params
     (no candidate axis) and the result a scalar short-horizon loss (see :func:`short_horizon_loss`).
@@ -488,15 +491,9 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     compilation (~100 s on a GPU). ``None``: one call of P*R. ``progress(done, total)``: called
     after each device call with the rollouts done so far (of P*R).
     """
-    import jax
-    import jax.numpy as jnp
-
-    from tuning.scenarios import world_spec
-
     servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
     model, mx = _model(robot, sole)
-    entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
-    scen, n_ticks, _ = build_rollouts(entries, key, model)
+    scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
     cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo)
     if differentiable and servo != "spring":
         # the encoder's rounding and the servo's clips have no useful derivative: gradients stay on the spring
@@ -534,9 +531,6 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
     """Differentiable loss of one parameter set over the first ``horizon_s`` of every rollout:
     mean CoB tracking error squared [m^2] + pelvis tilt squared [rad^2] (smooth surrogate of
     push recovery). Gradients flow through MJX physics (``jax.grad``)."""
-    import jax
-    import jax.numpy as jnp
-
     # gains on at t = 0 (updating_duration 0): a window after the 2 s stand would only see the stand
     cfg_s = dataclasses.replace(cfg, n_ticks=min(cfg.n_ticks, int(round(horizon_s / DT))), startup=0.0)
     R = int(scen.z0.shape[0])
@@ -548,9 +542,6 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
 def _mesh():
     """The 1-D mesh ``"batch"`` over every device: this process's, or with ``jax.distributed``
     (:mod:`jaxwalk.distributed`) every process's (``jax.devices()`` is global there)."""
-    import jax
-    from jax.sharding import Mesh
-
     return Mesh(np.array(jax.devices()), ("batch",))
 
 
@@ -564,23 +555,18 @@ def shard(tree, n: int):
     gives each of its devices its slice (``jax.make_array_from_callback``): nothing is sent. A batch
     that does not divide stays on this process's default device: every process then runs all of it.
     """
-    import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
-
     nd = jax.device_count()
     multi = jax.process_count() > 1
     if nd == 1 or n % nd:
         if multi and nd > 1 and n not in _UNEVEN:
             _UNEVEN.add(n)
-            import warnings
-
             warnings.warn(f"a batch of {n} rollouts does not divide over the {nd} devices of the "
                           f"{jax.process_count()} processes: every process runs all of it", stacklevel=2)
         return tree
     mesh = _mesh()
 
     def put(x):
-        spec = P() if np.ndim(x) == 0 or np.shape(x)[0] != n else P("batch", *([None] * (np.ndim(x) - 1)))
+        spec = PartitionSpec() if np.ndim(x) == 0 or np.shape(x)[0] != n else PartitionSpec("batch", *([None] * (np.ndim(x) - 1)))
         if multi:
             xh = np.asarray(x)
             return jax.make_array_from_callback(xh.shape, NamedSharding(mesh, spec), lambda idx: xh[idx])
@@ -595,13 +581,9 @@ _GATHER = {}
 def gather(tree):
     """NumPy copy of a device result on every process. Arrays sharded over several processes' devices
     are first replicated to every device (one all-gather: the only bytes a generation sends)."""
-    import jax
-    from jax.sharding import NamedSharding, PartitionSpec as P
-
     leaves = jax.tree.leaves(tree)
     if all(getattr(x, "is_fully_addressable", True) for x in leaves):
         return jax.device_get(tree)
-    from jaxwalk.distributed import barrier
 
     # this process's share done first (dispatch is asynchronous), then wait for the others' (they may
     # still be compiling or simulating): the all-gather itself would give up on a late peer
@@ -609,7 +591,7 @@ def gather(tree):
     barrier("gather")
     mesh = _mesh()
     if mesh not in _GATHER:
-        _GATHER[mesh] = jax.jit(lambda t: t, out_shardings=NamedSharding(mesh, P()))
+        _GATHER[mesh] = jax.jit(lambda t: t, out_shardings=NamedSharding(mesh, PartitionSpec()))
     rep = _GATHER[mesh](tree)
     return jax.tree.map(lambda x: np.asarray(x.addressable_data(0)), rep)
 
@@ -622,8 +604,6 @@ _CALLED = set()
 def _before_call(cfg: SimConfig, mx, args):
     """Call :data:`compile_notice` when ``batched_rollout(cfg, mx)(*args)`` has not run with these
     shapes and dtypes in this process (i.e. jit compiles, or loads from the persistent cache)."""
-    import jax
-
     sig = (cfg, id(mx), tuple((np.shape(x), str(getattr(x, "dtype", type(x)))) for x in jax.tree.leaves(args)))
     if sig not in _CALLED:
         _CALLED.add(sig)
@@ -639,7 +619,6 @@ def _on_batch_axis(x, mesh) -> bool:
 
 def batched_rollout(cfg: SimConfig, mx):
     """``jit(vmap(rollout))`` over (params, scenario, key) with a leading batch axis on each.
-
     A batch that :func:`shard` laid over the mesh runs as ``jit(shard_map(vmap(rollout)))``: every
     device vmaps its own slice and the program holds no collective. (Partitioned by plain ``jit``,
     it all-reduced the vmapped constraint-solver loops' conditions and all-gathered MJX's collision
@@ -647,9 +626,6 @@ def batched_rollout(cfg: SimConfig, mx):
     Each device still runs its vmapped loops until its own slowest rollout is done; a finished
     rollout's values do not change in the extra iterations, so the outcome is the same.
     """
-    import jax
-    from jax.sharding import PartitionSpec as P
-
     k = (cfg, id(mx))
     if k not in _COMPILED:
         one = jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx))
@@ -662,19 +638,16 @@ def batched_rollout(cfg: SimConfig, mx):
         if mesh is None or not _on_batch_axis(key, mesh):
             return plain(*args)
         leaves, tree = jax.tree.flatten(args)
-        specs = tuple(P("batch") if _on_batch_axis(x, mesh) else P() for x in leaves)
+        specs = tuple(PartitionSpec("batch") if _on_batch_axis(x, mesh) else PartitionSpec() for x in leaves)
         if (mesh, tree, specs) not in per_device:
             per_device[mesh, tree, specs] = jax.jit(jax.shard_map(
-                one, mesh=mesh, in_specs=jax.tree.unflatten(tree, specs), out_specs=P("batch"), check_vma=False))
+                one, mesh=mesh, in_specs=jax.tree.unflatten(tree, specs), out_specs=PartitionSpec("batch"), check_vma=False))
         return per_device[mesh, tree, specs](*args)
 
     return call
 
 
 def broadcast_params(params, n: int):
-    import jax
-    import jax.numpy as jnp
-
     return jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x, jnp.float32), (n,) + np.shape(x)), params)
 
 
@@ -690,12 +663,8 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     before the plan (default :attr:`SimConfig.startup`, the robot's 2 s blend). ``servo``: ``"spring"`` or
     ``"dynamixel"`` (:attr:`SimConfig.servo`). ``sole``: ``"rubber"`` or ``"rigid"``
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
-    Scenario batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
+    RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
     """
-    import jax
-
-    from jaxwalk import params as P
-
     model, mx = _model("johnny5", sole) if model is None else (model, robot.put_model(model))
     scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
@@ -767,22 +736,15 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that
-    ``evaluate(..., scenarios, key)`` simulated for one candidate; ``params``: that candidate's
+    ``evaluate(..., scenarios, key)`` simulated for one candidate (``scenarios``: the same rollout
+    entries or mix, :func:`rollout_entries`); ``params``: that candidate's
     Params. Writes ``out_dir/replay.rrd`` (:func:`jaxwalk.replay.write_rrd`) and returns its path
     (with ``return_outcome``: ``(path, Outcome of the re-run rollouts)``). The entities are named
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
     each rollout written.
     """
-    import jax
-    import jax.numpy as jnp
-    from pathlib import Path
-
-    from jaxwalk import replay
-    from tuning.scenarios import world_spec
-
     model, mx = _model(robot, sole)
-    entries = [(e.name, world_spec(e), e.rollouts) for e in scenarios.entries]
-    scen, n_ticks, names = build_rollouts(entries, key, model)
+    scen, n_ticks, names = build_rollouts(rollout_entries(scenarios), key, model)
     labels = list(rollouts)
     idx = np.array([int(rollouts[k]) for k in labels])
     R = int(scen.z0.shape[0])

@@ -11,6 +11,7 @@ Every key is checked: an unknown key, a wrong type or a value out of range is re
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -23,11 +24,12 @@ import numpy as np
 
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
-from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.limits import export_range
-from tuning import scenarios as SC
+from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
+from jaxwalk.types import Controller
+from tuning import scenarios as MIX
 
-CONTROLLERS = ("robotis", "thesis")
+CONTROLLERS = (Controller.ROBOTIS.value, Controller.THESIS.value)  # the controllers a job tunes
 ROBOTS = ("nominal", "johnny5")
 SCALES = ("linear", "log")
 MODES = ("lexicographic", "weighted")
@@ -116,7 +118,7 @@ class Job:
     controller: str
     preset: str
     search: Tuple[SearchParam, ...]
-    scenarios: SC.ScenarioSet
+    scenarios: MIX.ScenarioSet
     objective: Objective
     constraints: Tuple[Constraint, ...] = ()
     optimizer: Optimizer = Optimizer()
@@ -349,29 +351,29 @@ def _check_hysteresis(r: _Reader, search, base):
               f"(highest {la[1]} N) for every candidate: make the ranges disjoint")
 
 
-def _scenarios(r: _Reader, tables: list) -> SC.ScenarioSet:
+def _scenarios(r: _Reader, tables: list) -> MIX.ScenarioSet:
     out = []
-    keys = ("name", "weight", "rollouts", "noise", "ankle_kp_scale") + SC.DISTRIBUTIONS
+    keys = ("name", "weight", "rollouts", "noise", "ankle_kp_scale") + MIX.DISTRIBUTIONS
     for i, t in enumerate(tables):
         p = f"scenarios[{i}]"
         t = dict(t)
-        name = r.get(t, "name", p, str, choices=tuple(SC.catalogue()))
+        name = r.get(t, "name", p, str, choices=tuple(MIX.catalogue()))
         weight = r.get(t, "weight", p, float, 1.0, lo=0.0, lo_open=True)
         rollouts = r.get(t, "rollouts", p, int, 1, lo=1, hi=4096)
-        noise = r.get(t, "noise", p, str, "none", choices=SC.LEVELS)
-        dist = {k: r.get(t, k, p, str, noise, choices=SC.LEVELS) for k in SC.DISTRIBUTIONS}
+        noise = r.get(t, "noise", p, str, "none", choices=MIX.LEVELS)
+        dist = {k: r.get(t, k, p, str, noise, choices=MIX.LEVELS) for k in MIX.DISTRIBUTIONS}
         ankle = _ankle_range(r, t, p)
         r.leftover(t, p, keys)
         if name is not None:
-            out.append(SC.ScenarioEntry(name, weight, rollouts, **dist, ankle_kp_scale=ankle))
-    return SC.ScenarioSet(tuple(out))
+            out.append(MIX.ScenarioEntry(name, weight, rollouts, **dist, ankle_kp_scale=ankle))
+    return MIX.ScenarioSet(tuple(out))
 
 
 def _ankle_range(r: _Reader, t: dict, path: str):
     """``ankle_kp_scale = [lo, hi]`` of a scenario table, or None."""
     if "ankle_kp_scale" not in t:
         return None
-    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX  # JAX: only for jobs that use the key
+    from jaxwalk.randomize import ANKLE_KP_SCALE_MAX  # JAX boundary: only jobs that use the key load JAX
 
     v = t.pop("ankle_kp_scale")
     ok = isinstance(v, list) and len(v) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
@@ -514,8 +516,6 @@ def load(path) -> Job:
 
 def replace(job: Job, **sections) -> Job:
     """A copy of ``job`` with dataclass fields replaced (``optimizer={"generations": 2}`` merges)."""
-    import dataclasses
-
     kw = {}
     for k, v in sections.items():
         cur = getattr(job, k)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 import io
 import json
 import math
@@ -48,14 +49,18 @@ from pathlib import Path
 from typing import Any, Callable, NamedTuple, Optional
 
 import numpy as np
+import yaml
 
+from jaxwalk import export as EX
 from jaxwalk import params as JP
+from jaxwalk.distributed import barrier
 from jaxwalk.servo import DEFAULT_SERVO
+from tuning import evaluators as EV
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
-from tuning import scenarios as SC
-from tuning.job import Job, JobError
-from tuning.space import SearchSpace
+from tuning import scenarios as MIX
+from tuning.job import Job, JobError, load, parse_path
+from tuning.space import Dim, SearchSpace
 
 CHECKPOINT_FORMAT = 2  # 2: evosax optimizer states (format 1 held the hand-written CMA-ES / OpenAI-ES states)
 TRAIN_STREAM, FD_STREAM, HELDOUT_STREAM = 0, 1, 2
@@ -91,7 +96,7 @@ class RunResult(NamedTuple):
 # ------------------------------------------------------------------------------------------ keys
 def generation_key(seed: int, generation: int, stream: int = TRAIN_STREAM):
     """Key of one generation: ``fold_in(fold_in(PRNGKey(seed), stream), generation)``."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.random.fold_in(jax.random.fold_in(jax.random.PRNGKey(int(seed)), stream), int(generation))
 
@@ -171,7 +176,7 @@ def _append_log(path: Path, record: dict):
 def _processes() -> tuple:
     """``(writer, multi)``: whether this process writes the run directory (process 0; the only one
     with several ``jax.distributed`` processes) and whether there are several."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.process_index() == 0, jax.process_count() > 1
 
@@ -180,10 +185,10 @@ def _from_process_0(code: int, blobs: list) -> tuple:
     """Several processes: process 0 (the only one that reads the run directory) sends the others
     ``code`` and the byte strings ``blobs`` (its checkpoint, log, report); returns them on every
     process. ``code`` < 0: process 0 refused the directory, the others raise :class:`ResumeError`."""
-    import jax
-    from jax.experimental import multihost_utils as mh
-
-    from jaxwalk.distributed import barrier
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
+    from jax.experimental import (
+        multihost_utils as mh,  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
+    )
 
     w = jax.process_index() == 0
     barrier("run_dir")
@@ -203,9 +208,9 @@ def _from_process_0(code: int, blobs: list) -> tuple:
 def _same_job(fp: str) -> None:
     """Several processes: every one must run the same job (else their candidates differ and the
     shared generation means nothing); refused on every process alike, naming the first that differs."""
-    from jax.experimental import multihost_utils as mh
-
-    from jaxwalk.distributed import barrier
+    from jax.experimental import (
+        multihost_utils as mh,  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
+    )
 
     barrier("job")
     fps = np.asarray(mh.process_allgather(np.frombuffer(bytes.fromhex(fp), np.uint8)))
@@ -218,9 +223,9 @@ def _same_job(fp: str) -> None:
 
 def _agree(flag: bool) -> bool:
     """Process 0's ``flag`` on every process (a decision that must not differ between them)."""
-    from jax.experimental import multihost_utils as mh
-
-    from jaxwalk.distributed import barrier
+    from jax.experimental import (
+        multihost_utils as mh,  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
+    )
 
     barrier("agree")
     return bool(np.asarray(mh.broadcast_one_to_all(np.array(int(flag), np.int32))))
@@ -237,6 +242,7 @@ class _Progress:
             mode = "rich" if sys.stdout.isatty() else "plain"
         if mode == "rich":
             try:
+                # optional: rich (without it the progress is plain lines)
                 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
                 self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -269,7 +275,7 @@ def gradient_check(loss_fn: Callable, theta, grad, eps: float, rtol: float, atol
     ``theta`` must keep ``theta +- eps v`` inside [0, 1]^d. The tolerance adds the round-off of
     the difference quotient, ``10 max|L| eps_mach / eps``. Raises :class:`GradientCheckError`.
     """
-    import jax.numpy as jnp
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     theta = jnp.asarray(theta)
     d = theta.shape[0]
@@ -337,7 +343,6 @@ def export_best(job: Job, params: JP.Params, space: SearchSpace, out_dir: Path, 
                 if stale:
                     say(f"export: removed this run's earlier {fmt} files {', '.join(stale)} from {out_dir}")
         return info
-    import yaml
 
     out_dir.mkdir(parents=True, exist_ok=True)
     leaves = {}
@@ -365,8 +370,6 @@ def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: s
 
 def _accepts(fn: Callable, name: str) -> bool:
     """Whether ``fn`` takes the keyword ``name`` (evaluators and hooks written before it existed do not)."""
-    import inspect
-
     try:
         ps = inspect.signature(fn).parameters.values()
     except (TypeError, ValueError):
@@ -385,7 +388,7 @@ def _optional(module: str, name: str):
     return fn if callable(fn) else None
 
 
-def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key, picks: dict, out_dir: Path,
+def replay_rollouts(job: Job, params: JP.Params, scenarios: MIX.ScenarioSet, key, picks: dict, out_dir: Path,
                     say: Callable = print, defer: Optional[str] = None) -> dict:
     """REPLAY HOOK: rerun recordings of the chosen held-out rollouts of the tuned gains.
 
@@ -399,7 +402,7 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    request = _replay_request(picks, key, SC.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
+    request = _replay_request(picks, key, MIX.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
     if defer is not None:
         atomic_write_text(out_dir / "replay_request.json", json.dumps(request, indent=2))
         return {"method": f"deferred: {defer}; `jaxwalk replay {out_dir.parent}` re-simulates the picks and writes "
@@ -427,13 +430,13 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: SC.ScenarioSet, key,
 
 # ------------------------------------------------------------------------------------------ helpers
 def _stack_params(items) -> JP.Params:
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.tree_util.tree_map(lambda *a: np.concatenate(a, axis=0), *items)
 
 
 def _preset_batch(preset: str, dtype) -> JP.Params:
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     return jax.tree_util.tree_map(lambda a: np.asarray(a, dtype)[None], JP.as_arrays(JP.default_params(preset)))
 
@@ -485,7 +488,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     prints "already finished" and returns that report without evaluating anything, unless
     ``redo_heldout``: then the held-out comparison, export and replay are done again.
     """
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     out = Path(out_dir)
     writer, multi = _processes()
@@ -497,9 +500,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     scen = job.scenarios
     weights = scen.rollout_weights()
     if evaluator is None:
-        from tuning.evaluators import sim_evaluator
-
-        evaluator = sim_evaluator(job)
+        evaluator = EV.sim_evaluator(job)
     state = opt.init(space.initial_unit())
     start, history = 0, []
     best = {"unit": space.initial_unit(), "key": np.full(1, np.inf), "generation": -1, "score": float("nan"),
@@ -631,7 +632,7 @@ def _finished_report(out: Path, job: Job) -> Optional[dict]:
 def _gradient_generation(job, space, opt, state, evaluator, key, g):
     """One projected-adam step on the differentiable loss ``evaluator(params, scenarios, key,
     differentiable=True)``; the generation's single candidate is the pre-step theta."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
     import jax.numpy as jnp
 
     o = job.optimizer
@@ -768,7 +769,7 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
             progress: str = "auto") -> dict:
     """Held-out comparison (with intervals and the verdict), report.json, printed table, export of
     the held-out winner among the searched candidates, and the replay hook."""
-    import jax
+    import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     say = (lambda m: None) if progress == "none" else (lambda m: print(m, flush=True))  # noqa: E731
     h = job.heldout
@@ -849,7 +850,7 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
                  "train_key": [float(x) for x in res.best_key]},
         "exported": exported,
         "heldout": {"seed": h.seed, "rollouts_per_scenario": h.rollouts, "n_rollouts": scen_h.n_rollouts,
-                    "scenarios": SC.describe(scen_h), "bootstrap_resamples": N_BOOT, "candidates": rows},
+                    "scenarios": MIX.describe(scen_h), "bootstrap_resamples": N_BOOT, "candidates": rows},
         "replay": {"picks": picks, "method": "pending"}, "export": export_info,
         "history": [{"generation": r["generation"] + 1, **{k: r[k] for k in ("score_best", "score_mean", "n_valid")}}
                     for r in res.history],
@@ -885,9 +886,6 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
 
 def _space_from_job_json(jd: dict) -> SearchSpace:
     """The search space of a run from its ``job.json`` (``Job.to_dict``)."""
-    from tuning.job import parse_path
-    from tuning.space import Dim
-
     dims = []
     for sp in jd["search"]:
         leaf, index = parse_path(sp["path"])
@@ -900,8 +898,6 @@ def run_params(run_dir):
     """The exported candidate of a finished tuning run, exactly as it was evaluated, rebuilt from
     ``report.json`` (its unit coordinates) and ``job.json``: a :class:`jaxwalk.export.Exported` with
     format ``"run"``. For ``jaxwalk export RUN_DIR`` (e.g. ``--force`` past a refusal) and the replay."""
-    from jaxwalk.export import Exported
-
     run_dir = Path(run_dir)
     try:
         rep = json.loads((run_dir / "report.json").read_text())
@@ -917,7 +913,7 @@ def run_params(run_dir):
     verdict = (rep.get("verdict") or {}).get("statement", "")
     prov = {"job": jd["name"], "held_out_score": exp.get("held_out_score"),
             "notes": f"tuning run {run_dir}: {exp['name']}, the held-out winner among the searched candidates. {verdict}"}
-    return Exported(params, jd["controller"], "run", prov)
+    return EX.Exported(params, jd["controller"], "run", prov)
 
 
 def render_replay(run_dir) -> dict:
@@ -930,8 +926,7 @@ def render_replay(run_dir) -> dict:
     differently; where a re-simulated rollout's success differs from the run's held-out result the
     returned ``mismatch`` says so (and the recording carries the re-simulated outcome).
     """
-    from jaxwalk import export as EX
-    from jaxwalk import sim
+    from jaxwalk import sim  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     run_dir = Path(run_dir)
     req_path = run_dir / "replay" / "replay_request.json"
@@ -950,8 +945,8 @@ def render_replay(run_dir) -> dict:
         params = EX.load_params(run_dir / "export")
     else:  # the export was refused (export range, stability onset): the candidate from the report
         params = run_params(run_dir).params
-    entries = tuple(SC.entry_from_dict(e) for e in req["scenarios"])
-    import jax.numpy as jnp
+    entries = tuple(MIX.entry_from_dict(e) for e in req["scenarios"])
+    import jax.numpy as jnp  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
     key = jnp.asarray(np.asarray(req["key"], np.uint32))
     print(f"replay: re-simulating {len(req['rollouts'])} held-out rollouts ({', '.join(req['rollouts'])}) of {run_dir}",
@@ -961,7 +956,7 @@ def render_replay(run_dir) -> dict:
     # requests name their servo unless it was the spring, and their sole unless it was the rigid one (older runs)
     sv = (("servo", req.get("servo", "spring"), DEFAULT_SERVO), ("sole", req.get("sole", "rigid"), "rubber"))
     kw.update({k: v for k, v, d in sv if v != d})
-    path, out = sim.record_rollouts(params, SC.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
+    path, out = sim.record_rollouts(params, MIX.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
     ok = np.asarray(out.success, bool)
     mismatch = {lab: {"run": bool(req["picks"][lab]["ok"]), "replay": bool(ok[j])}
@@ -989,9 +984,6 @@ def format_table(job: Job, rows: list) -> str:
 
 def main_tune(args) -> int:
     """``jaxwalk tune JOB.toml --out DIR [--resume] [--evaluator sim|analytic] [--progress ...]``."""
-    from tuning import evaluators as EV
-    from tuning.job import JobError, load
-
     max_wall = getattr(args, "max_wall", None)
     if getattr(args, "redo_heldout", False) and not args.resume:
         print("jaxwalk tune: --redo-heldout redoes a finished run's held-out comparison: give --resume too",

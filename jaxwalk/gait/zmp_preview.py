@@ -154,7 +154,6 @@ def preview_step(state: PreviewState, p_ref_now, preview_term, gains: PreviewGai
     :func:`preview_term`). Returns ``(new_state, (x_k (2,3), zmp_model_k (2,)))`` where the outputs
     belong to tick k (the state before the update).
     """
-    xp = namespace(state.x, p_ref_now, preview_term)
     A, B, C = gains.A, gains.B, gains.C
     x = state.x
     p = x @ C  # eq. (2.6) output for the current state
@@ -177,7 +176,7 @@ def preview_scan(gains: PreviewGains, p_ref_ext, x0=None):
     The last N samples are only previewed. Returns ``(x (n, 2, 3), zmp_model (n, 2))``: CoM
     position/velocity/acceleration and the cart-table ZMP (eq. 2.3) of ticks 0..n-1.
     """
-    import jax
+    import jax  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
     import jax.numpy as jnp
 
     p_ref_ext = jnp.asarray(p_ref_ext)

@@ -36,11 +36,11 @@ import numpy as np
 
 from jaxwalk.balance import control_tick, init_state
 from jaxwalk.balance.startup import UPDATING_DURATION, blend_factor, startup_params
-from jaxwalk.balance.controller import KINDS
+from jaxwalk.export import load
 from jaxwalk.gait.generator import GaitConfig, to_robot_frame
 from jaxwalk.gait.numpy_generator import generate_numpy
 from jaxwalk.params import Params, as_arrays, validate
-from jaxwalk.types import GaitReference, Measurements
+from jaxwalk.types import CONTROLLERS, Controller, GaitReference, Measurements
 from jaxwalk.xp import python_scalars
 
 N_JOINTS = 12
@@ -92,10 +92,10 @@ def _split_ticks(ref: GaitReference) -> list:
 class Runtime:
     """One robot, real time, NumPy. See the module docstring."""
 
-    def __init__(self, params: Params, kind: str = "robotis", gait_config: Optional[GaitConfig] = None,
-                 safety: bool = True, startup: float = UPDATING_DURATION):
-        if kind not in KINDS:
-            raise ValueError(f"unknown controller kind {kind!r}; expected one of {KINDS}")
+    def __init__(self, params: Params, kind: Controller | str = Controller.ROBOTIS,
+                 gait_config: Optional[GaitConfig] = None, safety: bool = True, startup: float = UPDATING_DURATION):
+        if kind not in CONTROLLERS:
+            raise ValueError(f"unknown controller kind {kind!r}; expected one of {CONTROLLERS}")
         validate(params)
         if safety:
             params = params._replace(safety=params.safety._replace(fall_enable=1.0, comm_enable=1.0))
@@ -116,8 +116,6 @@ class Runtime:
     @classmethod
     def from_file(cls, path, **kw) -> "Runtime":
         """A runtime from an export (:func:`jaxwalk.export.load`): its parameters and controller kind."""
-        from jaxwalk.export import load
-
         ex = load(path)
         kw.setdefault("kind", ex.kind)
         return cls(ex.params, **kw)
