@@ -80,11 +80,12 @@ def _to_numpy_tree(tree):
 
 
 def _on_cpu():
-    """Run the strategy on the CPU device (the same numbers on a GPU machine and a CPU one)."""
+    """Run the strategy on the CPU device (the same numbers on a GPU machine and a CPU one): this
+    process's (under ``jax.distributed`` ``jax.devices("cpu")[0]`` is process 0's)."""
     import jax
 
     try:
-        return jax.default_device(jax.devices("cpu")[0])
+        return jax.default_device(jax.local_devices(backend="cpu")[0])
     except RuntimeError:  # JAX_PLATFORMS without cpu
         return contextlib.nullcontext()
 
