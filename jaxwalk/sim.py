@@ -1,6 +1,6 @@
 """Closed loop in MJX: GPG -> sensors with faults -> balance control -> IK -> servos -> physics.
 
-One pure rollout, ``rollout(params, inputs, key, cfg, mx) -> (Outcome, Log | None)``, is a
+One pure rollout, ``rollout(params, scenario, key, cfg, mx) -> (Outcome, Log | None)``, is a
 ``lax.scan`` over 8 ms control ticks (thesis Fig. 2.1/4.1) with ``cfg.n_substeps`` MJX steps per
 tick. Per tick:
 
