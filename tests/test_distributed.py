@@ -17,7 +17,7 @@ import pytest
 from jaxwalk import distributed as D
 
 ROOT = Path(__file__).resolve().parents[1]
-TICKS = 25  # plan ticks after the 2 s start-up: 275 ticks per rollout keeps the test short on CPU
+TICKS = 40  # ticks per rollout (no start-up: the gains on at t = 0) keep the test short on CPU
 
 JOB = """
 name = "distributed"
@@ -66,7 +66,8 @@ baselines = ["robotis"]
 """
 
 # one process of the run: the job's own sim evaluator (jaxwalk.sim.evaluate), its plans cut to
-# TICKS ticks; the generation is 4 candidates x 2 rollouts = 8 = 2 rollouts on each of 4 devices
+# TICKS ticks without the 2 s start-up; the generation is 4 candidates x 2 rollouts = 8 = 2 rollouts
+# on each of 4 devices
 WORKER = r"""
 import json, os, sys
 if os.environ.get("JAXWALK_COORDINATOR"):
@@ -76,11 +77,13 @@ if os.environ.get("JAXWALK_COORDINATOR"):
     except distributed.DistributedError as e:
         print(f"JOIN FAILED: {e}", flush=True)
         sys.exit(3)
+import functools
 import jax, numpy as np
 from jaxwalk import sim
 from tuning import evaluators as EV, job as J, optimizers as OPT, runner as RUN
 
 TICKS = int(os.environ["TEST_TICKS"])
+sim.SimConfig = functools.partial(sim.SimConfig, startup=0.0)
 build = sim.build_rollouts
 def short(*a, **k):
     scen, n, names = build(*a, **k)
@@ -100,7 +103,7 @@ import time
 t0 = time.time()
 res = RUN.run(job, sys.argv[2], evaluator=evaluator, progress="none")
 print(f"run: {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
-o, _, info = sim.simulate("stand", controller="robotis", noise="thesis", batch=8, seed=2, n_ticks=TICKS)
+o, _, info = sim.simulate("stand", controller="robotis", noise="thesis", batch=8, seed=2, n_ticks=TICKS, startup=0.0)
 rec = dict(process=jax.process_index(), processes=jax.process_count(), devices=jax.device_count(),
            outcomes=outcomes, best_unit=res.best_unit.tolist(), best_key=res.best_key.tolist(),
            state=[np.asarray(a).tolist() for a in OPT.state_to_arrays(res.state)],
