@@ -423,3 +423,36 @@ def test_max_wall_stops_in_time_for_the_heldout_comparison(tmp_path, capsys, mon
 
     assert cli.main(["tune", "x.toml", "--out", str(tmp_path / "o"), "--max-wall", "-5"]) == 2
     assert "--max-wall -5.0 must be a positive number" in capsys.readouterr().err
+
+
+def test_max_wall_without_interim_heldout_spends_the_call_on_generations(tmp_path, monkeypatch):
+    """``interim_heldout=False`` (a run split over GPU leases): a budget stop before the last planned
+    generation leaves only the checkpoint (no report), the prediction reserves no held-out time until
+    the last generation, and the call that finishes the generations writes the usual report, with the
+    same result as an uninterrupted run."""
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
+    job = make_job(gens=8, pop=4)
+    space = SearchSpace.from_job(job)
+    base = EV.analytic_evaluator(space)
+    now = [0.0]
+
+    def slow(params, scenarios, key, differentiable=False):  # 10 "seconds" per device call
+        now[0] += 10.0 * -(-int(np.shape(params.common.mass)[0] * scenarios.n_rollouts) // (4 * 5))
+        return base(params, scenarios, key)
+
+    clock = lambda: now[0]  # noqa: E731
+    out = tmp_path / "run"
+    res = RUN.run(job, out, evaluator=slow, progress="none", max_wall=70.0, clock=clock, interim_heldout=False)
+    # one more generation (+10 %) = 11 s: 50 + 11 fits into 70 s, 60 + 11 does not -> 6 generations, no report
+    assert res.generations_done == 6 and res.report is None and now[0] == 60.0
+    assert (out / "checkpoint.npz").exists() and not (out / "report.json").exists()
+    t1 = now[0]
+    res2 = RUN.run(job, out, evaluator=slow, resume=True, progress="none", max_wall=70.0, clock=clock,
+                   interim_heldout=False)
+    # generation 7 (10 s), then the last: 10 + (10 x (1 + 3 held-out calls) + 1) = 51 <= 70 -> both + held-out
+    assert res2.generations_done == 8 and res2.report is not None and now[0] - t1 == 50.0
+    assert json.loads((out / "report.json").read_text())["budget"]["reason"] is None
+    _same_result(res2, RUN.run(job, tmp_path / "ref", evaluator=base, progress="none"))

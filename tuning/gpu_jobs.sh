@@ -5,7 +5,8 @@
 # e.g. on the device: bash tuning/gpu_jobs.sh $OUT 510 robotis_default_gait thesis_stairs
 # Each job: OUT_DIR/<job>/ (the run directory) and OUT_DIR/<job>.log. `--max-wall LIMIT_S` stops the
 # generations in time for the held-out comparison (report.json says so); `timeout` (+40 s) is the hard
-# stop; `--resume` later continues at the last completed generation.
+# stop; `--resume` later continues at the last completed generation. TUNE_FLAGS: extra `jaxwalk tune` flags,
+# e.g. TUNE_FLAGS=--no-interim-heldout for a run split over several leases (held-out only in the last one).
 set -u
 out=$1; limit=$2; shift 2
 export XLA_PYTHON_CLIENT_PREALLOCATE=false   # several processes on one card
@@ -14,7 +15,7 @@ for job in "$@"; do
   mkdir -p "$out/$job"
   [ -f "runs/$job/checkpoint.npz" ] && cp -r "runs/$job/." "$out/$job/"
   ( t0=$SECONDS; timeout $((limit + 40)) python3 -m jaxwalk.cli tune "tuning/jobs/$job.toml" \
-      --out "$out/$job" --resume --max-wall "$limit" --progress plain > "$out/$job.log" 2>&1
+      --out "$out/$job" --resume --max-wall "$limit" --progress plain ${TUNE_FLAGS:-} > "$out/$job.log" 2>&1
     echo "$job exit $? wall $((SECONDS - t0)) s" >> "$out/$job.log" ) &
   pids+=($!)
 done

@@ -472,7 +472,7 @@ def _heldout_calls(job: Job) -> int:
 def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool = False,
         stop_after: Optional[int] = None, progress: str = "auto", heldout: bool = True,
         max_wall: Optional[float] = None, clock: Callable[[], float] = time.perf_counter,
-        redo_heldout: bool = False) -> RunResult:
+        redo_heldout: bool = False, interim_heldout: bool = True) -> RunResult:
     """Run (or resume) a tuning job; see the module docstring.
 
     ``evaluator``: the evaluation function (contract in :mod:`tuning.evaluators`); default
@@ -484,6 +484,10 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     comparison (from the last generation's wall time, without the first one's compilation); when
     that would not fit it stops, evaluates the best so far on the held-out rollouts as usual and
     says so in ``report.json["budget"]`` (a later ``--resume`` continues the generations).
+    ``interim_heldout=False`` (a run split over several calls, e.g. GPU leases): a budget stop before
+    the planned last generation leaves the checkpoint only, without the held-out comparison, and the
+    prediction reserves the held-out time only before the last generation, so that call's time goes
+    to generations; the call that completes the generations does the held-out comparison.
     ``resume`` of a finished run (every generation done, a report not cut short by the budget)
     prints "already finished" and returns that report without evaluating anything, unless
     ``redo_heldout``: then the held-out comparison, export and replay are done again.
@@ -564,11 +568,13 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
         for g in range(start, end):
             if max_wall is not None and gen_walls:
                 typ = gen_walls[-1] if len(gen_walls) == 1 else float(np.median(gen_walls[1:]))
-                need = typ * (1 + _heldout_calls(job)) + 0.1 * typ
+                ho = _heldout_calls(job) if (interim_heldout or g + 1 == end) else 0
+                need = typ * (1 + ho) + 0.1 * typ
                 over = clock() - t_call + need > max_wall
                 if over if not multi else _agree(over):  # process 0's clock decides for every process
-                    budget_stop = {"reason": f"max_wall {max_wall:g} s: one more generation plus the held-out "
-                                             f"comparison would take ~{need:.0f} s with {clock() - t_call:.0f} s used",
+                    what = "one more generation plus the held-out comparison" if ho else "one more generation"
+                    budget_stop = {"reason": f"max_wall {max_wall:g} s: {what} would take ~{need:.0f} s with "
+                                             f"{clock() - t_call:.0f} s used",
                                    "generations_planned": total, "generations_done": g}
                     print(f"stopping after generation {g}/{total}: {budget_stop['reason']}", flush=True)
                     break
@@ -612,6 +618,10 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     res = RunResult(job, out, done, best["unit"], space.as_dict(space.to_values(best["unit"])), best["key"],
                     best["generation"], history, state, None)
     if (done < total and budget_stop is None) or not heldout or done == 0:
+        return res
+    if budget_stop is not None and not interim_heldout:
+        print(f"checkpoint after generation {done}/{total}; the held-out comparison waits for the last "
+              "generation (--resume continues)", flush=True)
         return res
     report = _finish(job, space, opt, state, evaluator, res, out, budget=budget_stop, progress=progress)
     return res._replace(report=report)
@@ -997,7 +1007,8 @@ def main_tune(args) -> int:
         space = SearchSpace.from_job(job)
         evaluator = EV.make(args.evaluator, job, space)
         run(job, args.out, evaluator=evaluator, resume=args.resume, progress=args.progress, max_wall=max_wall,
-            redo_heldout=getattr(args, "redo_heldout", False))
+            redo_heldout=getattr(args, "redo_heldout", False),
+            interim_heldout=not getattr(args, "no_interim_heldout", False))
     except (JobError, ResumeError, NotImplementedError, GradientError, GradientCheckError) as e:
         print(f"jaxwalk tune: {e}", file=sys.stderr)
         return 2
