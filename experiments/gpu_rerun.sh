@@ -7,7 +7,8 @@
 #   first: experiments/baseline.py (256 rollouts per controller), mjx_vs_c.py (open loop and robotis),
 #          robot_standin.py (both default presets, MuJoCo C on the host CPU);
 #   last:  after the jobs, experiments/heldout_hard.py ranks OPC, E.7, zero and robotis_default_gait's export.
-# Outputs in OUT/ (*.txt, *.json, runs.tgz).
+# Outputs: OUT/runs.tgz (the run directories) and OUT/results.tgz (every *.txt, *.json, *.log; the
+# device hands back at most 8 files a call).
 set -u
 out=$1; limit=$2; phase=$3
 export XLA_PYTHON_CLIENT_PREALLOCATE=false JAXWALK_JAX_CACHE=${JAXWALK_JAX_CACHE:-/tmp/jaxwalk_jax_cache}
@@ -31,3 +32,4 @@ else
 fi
 [ ${#side[@]} -gt 0 ] && { wait "${side[@]}"; grep -v -i warp "$out"/*.txt | tail -n 60; }
 du -sh "$JAXWALK_JAX_CACHE" 2>/dev/null
+( cd "$out" && tar czf results.tgz $(ls *.txt *.json *.log 2>/dev/null) && rm -f *.txt *.json *.log )
