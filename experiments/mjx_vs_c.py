@@ -47,6 +47,9 @@ def run_c(scenario: str, controller: str, seed: int = 0, servo: str = "spring", 
     ref_g = jax.device_get(jax.jit(lambda p: gait.generate(p, cfg, n_ticks))(plan))
     ref_g = jax.tree.map(lambda x: np.asarray(x, np.float64), ref_g)
     ref_r = gait.to_robot_frame(ref_g)
+    if bool(np.asarray(ref_g.infeasible)[0]):  # as sim.rollout: the plan is refused before the first tick
+        return dict(success=False, failure="infeasible_plan", fall_time=0.0, cob=np.zeros((n_ticks, 3)),
+                    distance=0.0)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     data.qpos[2] += float(scen.z0[0])
@@ -115,6 +118,8 @@ def main(argv=None) -> int:
                   n_ticks=info["n_ticks"])
         n = min(len(c["cob"]), log.cob.shape[1])
         d = np.linalg.norm(np.asarray(log.cob[0, :n], np.float64) - c["cob"][:n], axis=1)
+        if c["failure"] == "infeasible_plan" or FAILURE_NAMES[int(out.failure[0])] == "infeasible_plan":
+            d = np.full(1, np.nan)  # a refused plan has no path to compare
         row = dict(scenario=name, controller=args.controller, servo=args.servo, sole=args.sole, startup_s=args.startup,
                    n_ticks=int(info["n_ticks"]), mjx_success=bool(out.success[0]),
                    mjx_failure=FAILURE_NAMES[int(out.failure[0])], mjx_fall_time=float(out.fall_time[0]),

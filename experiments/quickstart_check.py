@@ -11,7 +11,8 @@ comparison saw, on every Outcome metric, plus two runs outside the job's scenari
 2. ``default_gait`` without faults (the 10-step ROBOTIS default walk; the job never walked it).
 3. ``stand_push`` with the thesis faults, 8 worlds (the old quickstart's scenario: standing, pushed).
 
-Default export: ``experiments/results/tuning/quickstart_cpu/export`` (the run the README reports).
+Default export: ``experiments/results/tuning/quickstart_cpu_zforce/export`` (the run the README reports; the
+old model's F/T torque quickstart is ``quickstart_cpu/export``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPORT = ROOT / "experiments/results/tuning/quickstart_cpu/export"
+EXPORT = ROOT / "experiments/results/tuning/quickstart_cpu_zforce/export"
 FIELDS = ("cob_rms_error", "time_at_torque_limit", "time_tipping", "max_tilt", "peak_landing_fz", "peak_torque",
           "time_over_continuous", "min_zmp_margin", "distance")
 
@@ -49,10 +50,10 @@ def main(argv=None) -> int:
     names = list(sets)
     batch = jax.tree.map(lambda *xs: np.stack([np.asarray(x, np.float32) for x in xs]),
                          *[JP.as_arrays(p, np.float64) for p in sets.values()])
-    b = sets["quickstart export"].balance
-    print(f"quickstart export: foot_roll_torque_p_gain {float(b.foot_roll_torque_p_gain):.6g} rad/(N m), torque cut-offs "
-          f"roll {float(b.foot_roll_torque_cut_off_frequency):.4g} Hz / pitch {float(b.foot_pitch_torque_cut_off_frequency):.4g} Hz "
-          f"(OPC 0.0006, 20 / 20 Hz)")
+    b, o = sets["quickstart export"].balance, sets["OPC (preset:robotis)"].balance
+    diff = [f"{k} {float(getattr(b, k)):.6g} (OPC {float(getattr(o, k)):.6g})" for k in b._fields
+            if not np.allclose(np.asarray(getattr(b, k)), np.asarray(getattr(o, k)))]
+    print("quickstart export, the balance gains that differ from OPC: " + ("; ".join(diff) or "none"))
     runs = [("short_walk", "thesis", a.rollouts, a.seed), ("default_gait", "none", 1, a.seed),
             ("stand_push", "thesis", 8, a.seed)]
     report = {"export": str(a.export), "sets": names, "runs": []}

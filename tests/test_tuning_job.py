@@ -35,7 +35,7 @@ def test_example_jobs_parse():
             meta = JP.leaf_meta(J.parse_path(s.path)[0])
             assert meta.lower <= s.lower < s.upper <= meta.upper
     q = J.load(JOBS / "quickstart.toml")
-    assert len(q.search) == 3 and q.optimizer.population == 8 and q.optimizer.generations == 4
+    assert len(q.search) == 2 and q.optimizer.population == 8 and q.optimizer.generations == 4
 
 
 def test_defaults_and_fingerprint():

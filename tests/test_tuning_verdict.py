@@ -30,9 +30,9 @@ def no_rerun(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real(n, *a))
 
 
-# an optimum of the analytic stand-in away from the OPC point (unit coordinates: torque P 0.4, cut-offs
-# 0.47): low torque P, lower cut-offs, as the real quickstart finds
-AWAY = [0.05, 0.2, 0.25]
+# an optimum of the analytic stand-in away from the OPC point (unit coordinates: z-force P 0.001 mm/N at
+# 0.29, cut-off 20 Hz at 0.47): a higher z-force P (0.006 mm/N at 0.71), a lower cut-off
+AWAY = [0.7, 0.25]
 
 
 def _quick(optimum=None, noise=0.02):
@@ -43,7 +43,7 @@ def _quick(optimum=None, noise=0.02):
 
 
 def test_quickstart_verdict_beats_the_opc_defaults_with_an_interval(tmp_path, capsys):
-    """The quickstart job file (analytic evaluator, optimum away from the OPC torque P 0.0006 and cut-offs 20 Hz):
+    """The quickstart job file (analytic evaluator, optimum away from the OPC z-force P 0.001 and cut-off 20 Hz):
     the exported candidate beats preset:robotis by more than the held-out noise, and the report,
     the console and the export say the same."""
     job, space, ev = _quick(AWAY)
@@ -201,9 +201,10 @@ def test_an_export_refused_for_stability_keeps_the_run_and_can_be_forced(tmp_pat
     was exported, the console gives the command, and `jaxwalk export RUN_DIR --force` exports it."""
     from jaxwalk import cli
 
-    old = 'path = "balance.foot_roll_torque_p_gain"\nlower = 0.0001\nupper = 0.0015\nscale = "log"'
-    assert old in QUICK.read_text()
-    text = QUICK.read_text().replace(old, 'path = "balance.foot_roll_torque_p_gain"\nlower = 0.002\nupper = 0.01')
+    old = "[[scenarios]]"  # the quickstart with an F/T torque P searched above the onset
+    assert QUICK.read_text().count(old) == 1
+    text = QUICK.read_text().replace(
+        old, '[[search]]\npath = "balance.foot_roll_torque_p_gain"\nlower = 0.002\nupper = 0.01\n\n' + old)
     jf = tmp_path / "hot.toml"
     jf.write_text(text)
     job = J.load(jf)
