@@ -14,7 +14,12 @@ fall or a shutdown happened (time, step, ROBOTIS phase, the tripped joints).
 
     python experiments/robot_standin.py [--params DIR_OR_FILE | --defaults robotis|thesis_start|both]
         [--variant nominal|johnny5] [--servo spring|dynamixel|dynamixel_soft] [--sole rubber|rigid]
-        [--steps 10] [--no-mjx]
+        [--steps 10 | --scenario NAME] [--gait-option KEY=VALUE ...] [--no-mjx]
+
+``--scenario``: a scenario's plan on its nominal terrain (compiled into the MuJoCo C model; e.g.
+``stairs_up_5cm``, the stair transfer check of issue 22 item 5), compared with the same scenario in MJX.
+``--gait-option``: :class:`jaxwalk.gait.GaitConfig` fields over the runtime's gait (the stair options,
+``stair_lean=0.1``, ...), in both engines.
 
 ``--defaults both`` runs the robotis and the thesis_start presets one after the other.
 
@@ -52,8 +57,38 @@ def roll_pitch(quat):
             float(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))))
 
 
+def gait_options(items) -> dict:
+    """``KEY=VALUE`` strings -> :class:`jaxwalk.gait.GaitConfig` fields (value parsed as the field's
+    default type: bool, float or str)."""
+    import dataclasses
+
+    from jaxwalk.gait import GaitConfig
+
+    fields = {f.name: f for f in dataclasses.fields(GaitConfig)}
+    out = {}
+    for it in items or ():
+        k, sep, v = it.partition("=")
+        if not sep or k not in fields:
+            raise SystemExit(f"robot_standin.py: --gait-option {it!r}: expected KEY=VALUE with KEY a GaitConfig "
+                             f"field ({', '.join(sorted(fields))})")
+        low = v.strip().lower()
+        if low in ("true", "false"):
+            out[k] = low == "true"
+        else:
+            try:
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
+    return out
+
+
 def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True, timestep=0.001,
-        servo="spring", sole="rubber"):
+        servo="spring", sole="rubber", scenario=None, gait_opts=None):
+    """One stand-in run. ``scenario``: a scenario's plan and terrain (nominal world) instead of the
+    straight walk of ``n_steps``; ``gait_opts``: GaitConfig fields over the runtime's gait (e.g. the
+    stair options of a tuned gait, :func:`gait_options`)."""
+    import dataclasses
+
     import mujoco
 
     from jaxwalk import plant_c, robot
@@ -64,10 +99,25 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     from jaxwalk.runtime import Runtime
 
     rt = Runtime.from_file(params_path)
-    plan = straight_walk(n_steps=n_steps, length=0.1, step_time=1.0, dsp_ratio=0.2)
+    if gait_opts:
+        rt = Runtime.from_file(params_path, gait_config=dataclasses.replace(rt.gait_config, **gait_opts))
+    z0 = 0.0
+    if scenario is None:
+        plan = straight_walk(n_steps=n_steps, length=0.1, step_time=1.0, dsp_ratio=0.2)
+        m = robot.load_model(variant, sole=sole)
+    else:  # the scenario's plan on its nominal terrain, compiled in (C bounds world geoms at compile time)
+        import jax
+
+        from jaxwalk import randomize, sim
+        from jaxwalk import scenarios as SC
+
+        plan = SC.get(scenario).plan()
+        scen, _, _ = sim.make_scenarios(scenario, "none", 1, 0, robot.load_model(variant, sole=sole))
+        world = jax.device_get(randomize.world_at(scen.world, 0))
+        m = robot.load_model(variant, terrain=randomize.true_terrain(world), sole=sole)
+        z0 = float(scen.z0[0])
     rt.load_plan(plan)
     ref_g = generate_numpy(plan, rt.gait_config)  # S_global: the plan frame
-    m = robot.load_model(variant, sole=sole)
     n_sub = int(round(0.008 / timestep))
     if n_sub < 1 or abs(n_sub * timestep - 0.008) > 1e-12:
         raise ValueError(f"timestep={timestep} s must divide the 8 ms tick")
@@ -75,6 +125,7 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     plant = plant_c.Plant(m, servo)  # the leg servos (no model errors: the nominal world)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("init").id)
+    d.qpos[2] += z0  # the scenario's start height (jaxwalk.sim: scen.z0)
     plant.reset(d)  # ctrl as jaxwalk.sim.rollout starts it, mj_forward
     x0 = float(d.qpos[0])
     sid = {nm: m.site(nm).id for nm in ("r_sole", "l_sole", "cob")}
@@ -113,11 +164,13 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     res = dict(success=not fell, distance_m=float(d.qpos[0]) - x0, ticks=max(k + 1, 0), fall=fall_info,
                ms_per_tick_median=float(np.median(t_ms)), ms_per_tick_p99=float(np.percentile(t_ms, 99)),
                kind=rt.kind, variant=variant, servo=servo, sole=sole, timestep=timestep, params=rt.params, plan=plan,
-               n_plan_ticks=rt.n_ticks, max_heat=float(np.max(plant.state.heat)) if plant.dynamixel else None,
+               n_plan_ticks=rt.n_ticks, scenario=scenario, gait_config=rt.gait_config, max_heat=float(np.max(plant.state.heat)) if plant.dynamixel else None,
                cob=cob[:max(k + 1, 0)], x=xs[:max(k + 1, 0)], cob0=cob0, startup=rt.startup)
     if verbose:
+        what = f"{n_steps} steps" if scenario is None else f"scenario {scenario}"
+        opts = f", gait options {gait_opts}" if gait_opts else ""
         print(f"controller {rt.kind}, model {variant}, servo {servo}, sole {sole}, {rt.startup:g} s start-up + "
-              f"{n_steps} steps, MuJoCo C {timestep * 1e3:g} ms x {n_sub} substeps")
+              f"{what}{opts}, MuJoCo C {timestep * 1e3:g} ms x {n_sub} substeps")
         print(f"{'success':>8} {'distance [m]':>12} {'ticks':>6} {'runtime median [ms]':>19} {'p99 [ms]':>8}")
         print(f"{str(res['success']):>8} {res['distance_m']:12.3f} {res['ticks']:6d} "
               f"{res['ms_per_tick_median']:19.3f} {res['ms_per_tick_p99']:8.3f}")
@@ -136,14 +189,15 @@ def compare_mjx(c: dict, extra_c=(), verbose=True) -> list:
     from jaxwalk import robot, sim
     from jaxwalk import scenarios as SC
 
-    ref_plan = SC.get("default_gait").plan()
+    name = c["scenario"] or "default_gait"
+    ref_plan = SC.get(name).plan()
     for f in ref_plan._fields:
         if not np.array_equal(np.asarray(getattr(ref_plan, f)), np.asarray(getattr(c["plan"], f))):
-            raise ValueError(f"stand-in plan differs from the default_gait scenario's in {f!r}: "
+            raise ValueError(f"stand-in plan differs from the {name} scenario's in {f!r}: "
                              "the MJX comparison needs --steps 10")
-    out, log, info = sim.simulate("default_gait", controller=c["kind"], noise="none", batch=1, log=True,
+    out, log, info = sim.simulate(name, controller=c["kind"], noise="none", batch=1, log=True,
                                   params=c["params"], model=robot.load_model(c["variant"], sole=c["sole"]),
-                                  servo=c["servo"])
+                                  servo=c["servo"], gait_config=c["gait_config"])
     mjx_cob = np.asarray(log.cob[0], np.float64)
     n_mjx = int(info["n_ticks"])
     # MJX freezes a failed rollout; compare only the ticks both were alive (C stops at a fall)
@@ -160,7 +214,7 @@ def compare_mjx(c: dict, extra_c=(), verbose=True) -> list:
         dist = np.linalg.norm(d, axis=1)
         k_end = min(n_mjx, len(cc["x"])) - 1
         rows.append(dict(
-            controller=cc["kind"], variant=cc["variant"], servo=cc["servo"], sole=cc["sole"],
+            controller=cc["kind"], variant=cc["variant"], servo=cc["servo"], sole=cc["sole"], scenario=name,
             c_timestep_s=cc["timestep"], c_success=bool(cc["success"]),
             mjx_success=bool(out.success[0]), mjx_failure=int(out.failure[0]), mjx_fall_time=float(out.fall_time[0]),
             c_distance_plan_end=float(cc["x"][k_end]), c_distance_final=float(cc["distance_m"]),
@@ -175,7 +229,8 @@ def print_table(rows):
     print()
     models = sorted({f"servo {r['servo']}, sole {r['sole']}" for r in rows})
     print("MuJoCo C stand-in (NumPy runtime, float64, 1 ms x 8 substeps) vs MJX jaxwalk.sim "
-          f"(float32, 2 ms x 4 substeps); default_gait, noise none; {'; '.join(models)}; CoB in the plan frame")
+          f"(float32, 2 ms x 4 substeps); {', '.join(sorted({r['scenario'] for r in rows}))}, noise none; "
+          f"{'; '.join(models)}; CoB in the plan frame")
     print(f"{'controller':10} {'model':8} {'C dt[ms]':>8} {'C ok':>5} {'MJX ok':>6} {'C dist[m]':>9} {'C dist+50[m]':>12} "
           f"{'MJX dist[m]':>11} {'ticks':>5} {'|dCoB| t0[m]':>12} {'max|dCoB|[m]':>12} {'@tick':>5} "
           f"{'rms|dCoB|[m]':>12} {'max|dx|,|dy|,|dz| [m]':>22}")
@@ -202,8 +257,18 @@ def main() -> int:
                     help="leg servo model of the stand-in and the MJX comparison (jaxwalk.sim.SimConfig.servo)")
     ap.add_argument("--sole", choices=("rubber", "rigid"), default="rubber", help="foot sole of both")
     ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--scenario", help="a scenario's plan and nominal terrain (e.g. stairs_up_5cm) instead of "
+                    "the straight walk of --steps")
+    ap.add_argument("--gait-option", action="append", default=[], metavar="KEY=VALUE",
+                    help="a jaxwalk.gait.GaitConfig field over the runtime's gait, e.g. stair_lean=0.1 (repeatable)")
     ap.add_argument("--no-mjx", action="store_true", help="skip the MJX comparison")
     args = ap.parse_args()
+    gopts = gait_options(args.gait_option)
+    if args.scenario is not None:
+        from jaxwalk import scenarios as SC
+
+        if args.scenario not in SC.SCENARIOS:
+            raise SystemExit(f"robot_standin.py: --scenario {args.scenario!r}: unknown (jaxwalk scenarios lists them)")
     paths = [args.params] if args.params else []
     if not paths:
         from jaxwalk.export import export_defaults
@@ -215,14 +280,20 @@ def main() -> int:
             paths.append(path)
     ok, rows = True, []
     for path in paths:
-        res = run(path, args.variant, args.steps, servo=args.servo, sole=args.sole)
+        kw = dict(servo=args.servo, sole=args.sole, scenario=args.scenario, gait_opts=gopts)
+        try:
+            res = run(path, args.variant, args.steps, **kw)
+        except ValueError as e:  # the runtime refuses an infeasible plan before the first tick, as the robot
+            print(f"stand-in: plan refused, nothing ran: {e}")
+            ok = False
+            continue
         ok &= res["success"]
         if args.no_mjx:
             print("MJX comparison: skipped (--no-mjx)")
-        elif args.steps != 10:
+        elif args.steps != 10 and args.scenario is None:
             print("MJX comparison: skipped (needs --steps 10: the default_gait scenario)")
         else:
-            res2 = run(path, args.variant, args.steps, timestep=0.002, servo=args.servo, sole=args.sole)  # MJX's dt
+            res2 = run(path, args.variant, args.steps, timestep=0.002, **kw)  # MJX's dt
             rows += compare_mjx(res, extra_c=[res2])
         sys.stdout.flush()
     if rows:

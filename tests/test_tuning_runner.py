@@ -456,3 +456,37 @@ def test_max_wall_without_interim_heldout_spends_the_call_on_generations(tmp_pat
     assert res2.generations_done == 8 and res2.report is not None and now[0] - t1 == 50.0
     assert json.loads((out / "report.json").read_text())["budget"]["reason"] is None
     _same_result(res2, RUN.run(job, tmp_path / "ref", evaluator=base, progress="none"))
+
+
+def test_max_wall_discounts_the_compile_time_of_the_first_generation(tmp_path, monkeypatch):
+    """A first generation that spends 50 of its 60 s compiling (a cold GPU lease) must not read as a
+    60 s generation: the prediction uses the walls less the compile time, so the call goes on."""
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
+    job = make_job(gens=8, pop=4)
+    base = EV.analytic_evaluator(SearchSpace.from_job(job))
+    now, comp = [0.0], [0.0]
+
+    def slow(params, scenarios, key, differentiable=False):  # 60 s, of them 50 s compiling, then 10 s
+        first = comp[0] == 0.0
+        now[0] += 60.0 if first else 10.0
+        comp[0] += 50.0 if first else 0.0
+        return base(params, scenarios, key)
+
+    res = RUN.run(job, tmp_path / "run", evaluator=slow, progress="none", max_wall=100.0, clock=lambda: now[0],
+                  compile_clock=lambda: comp[0], interim_heldout=False)
+    # generation walls less compile: 10 s each; 60 + 10 k + 11 > 100 first at k = 3 -> 4 generations
+    # (without the discount: 60 + 66 > 100 -> it stopped after 1)
+    assert res.generations_done == 4 and now[0] == 90.0
+    assert [r["wall_s"] for r in res.history] == [60.0, 10.0, 10.0, 10.0]  # the log keeps the real walls
+
+
+def test_compile_seconds_count_jax_compilation():
+    import jax
+    import jax.numpy as jnp
+
+    c0 = RUN._compile_seconds()
+    jax.jit(lambda x: jnp.cos(x) * 3.0 + x.sum())(jnp.ones(17)).block_until_ready()  # a fresh function
+    assert RUN._compile_seconds() > c0

@@ -469,10 +469,29 @@ def _heldout_calls(job: Job) -> int:
     return -(-n // job.generation_batch)
 
 
+_COMPILE_S = [0.0, False]  # seconds JAX spent tracing, lowering and compiling in this process; listener on
+
+
+def _compile_seconds() -> float:
+    """Cumulative JAX compile time of this process (``jax.monitoring`` duration events
+    ``/jax/core/compile/*``: trace, lowering, backend compile or cache retrieval)."""
+    if not _COMPILE_S[1]:
+        from jax import monitoring  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
+
+        def listen(name, secs, **_):
+            if name.startswith("/jax/core/compile/"):
+                _COMPILE_S[0] += secs
+
+        monitoring.register_event_duration_secs_listener(listen)
+        _COMPILE_S[1] = True
+    return _COMPILE_S[0]
+
+
 def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool = False,
         stop_after: Optional[int] = None, progress: str = "auto", heldout: bool = True,
         max_wall: Optional[float] = None, clock: Callable[[], float] = time.perf_counter,
-        redo_heldout: bool = False, interim_heldout: bool = True) -> RunResult:
+        redo_heldout: bool = False, interim_heldout: bool = True,
+        compile_clock: Optional[Callable[[], float]] = None) -> RunResult:
     """Run (or resume) a tuning job; see the module docstring.
 
     ``evaluator``: the evaluation function (contract in :mod:`tuning.evaluators`); default
@@ -481,7 +500,10 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     ``progress``: ``"auto"`` (rich bar on a terminal, else plain lines), ``"rich"``, ``"plain"``, ``"none"``.
     ``max_wall``: wall-clock budget [s] of this call, generations and held-out comparison together.
     Before each generation the runner predicts the time of one more generation plus the held-out
-    comparison (from the last generation's wall time, without the first one's compilation); when
+    comparison (from this call's generation wall times less the JAX compile time spent in them,
+    ``compile_clock``: cumulative compile seconds, default the process's ``jax.monitoring`` compile
+    events when ``clock`` is the real clock, else none; a first generation that compiles for minutes
+    no longer reads as a slow generation); when
     that would not fit it stops, evaluates the best so far on the held-out rollouts as usual and
     says so in ``report.json["budget"]`` (a later ``--resume`` continues the generations).
     ``interim_heldout=False`` (a run split over several calls, e.g. GPU leases): a budget stop before
@@ -563,11 +585,13 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     total = job.optimizer.generations
     end = total if stop_after is None else min(total, int(stop_after))
     bar = _Progress(progress, total, start, f"tune {job.name}")
+    if compile_clock is None:  # a test's fake clock does not see real compile seconds
+        compile_clock = _compile_seconds if clock is time.perf_counter else (lambda: 0.0)
     t_call, gen_walls, budget_stop = clock(), [], None
     try:
         for g in range(start, end):
             if max_wall is not None and gen_walls:
-                typ = gen_walls[-1] if len(gen_walls) == 1 else float(np.median(gen_walls[1:]))
+                typ = gen_walls[-1] if len(gen_walls) == 1 else float(np.median(gen_walls[1:]))  # compile-free walls
                 ho = _heldout_calls(job) if (interim_heldout or g + 1 == end) else 0
                 need = typ * (1 + ho) + 0.1 * typ
                 over = clock() - t_call + need > max_wall
@@ -578,7 +602,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
                                    "generations_planned": total, "generations_done": g}
                     print(f"stopping after generation {g}/{total}: {budget_stop['reason']}", flush=True)
                     break
-            t0 = clock()
+            t0, c0 = clock(), compile_clock()
             key = generation_key(job.seed, g)
             if job.optimizer.kind == "gradient":
                 fit, unit, extra = _gradient_generation(job, space, opt, state, evaluator, key, g)
@@ -598,8 +622,9 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
             if fit.valid[gb] and (best["generation"] < 0 or OBJ.better(fit.keys[gb], best["key"])):
                 best = {"unit": np.asarray(X[gb], np.float64), "key": fit.keys[gb].copy(), "generation": g,
                         "score": float(fit.score[gb]), "terms": _term_dict(job, fit.terms[gb])}
-            gen_walls.append(clock() - t0)
-            rec = _generation_record(job, g, fit, gb, best, space, opt, state, gen_walls[-1])
+            wall = clock() - t0
+            gen_walls.append(max(wall - (compile_clock() - c0), 0.0))
+            rec = _generation_record(job, g, fit, gb, best, space, opt, state, wall)
             rec.update(extra)
             history.append(rec)
             if writer:
