@@ -653,7 +653,7 @@ def broadcast_params(params, n: int):
 
 def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0, params=None,
              gait_variant=None, log=False, model=None, chunk=None, progress=None, n_ticks=None, startup=None,
-             servo=SV.DEFAULT_SERVO, sole="rubber"):
+             servo=SV.DEFAULT_SERVO, sole="rubber", gait_config=None):
     """Run ``batch`` rollouts; returns ``(Outcome as NumPy, Log or None, info dict)``.
 
     ``params``: a :class:`jaxwalk.params.Params` (broadcast to the batch) or one with a leading
@@ -663,14 +663,19 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     before the plan (default :attr:`SimConfig.startup`, the robot's 2 s blend). ``servo``: ``"spring"`` or
     ``"dynamixel"`` (:attr:`SimConfig.servo`). ``sole``: ``"rubber"`` or ``"rigid"``
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
-    RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`).
+    RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`). ``gait_config``: a
+    :class:`jaxwalk.gait.GaitConfig` instead of the controller's (``gait_variant``), e.g. with the stair
+    options of a tuned gait.
     """
+    if gait_config is not None and gait_variant is not None:
+        raise ValueError("give gait_variant or gait_config, not both")
     model, mx = _model("johnny5", sole) if model is None else (model, robot.put_model(model))
     scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
         raise ValueError(f"n_ticks={n_ticks}: must be in [1, {plan_ticks}] (the plan's ticks)")
     n_ticks = plan_ticks if n_ticks is None else int(n_ticks)
-    cfg = SimConfig(controller=controller, gait=controller_gait(controller, gait_variant), n_ticks=n_ticks, log=log,
+    gcfg = controller_gait(controller, gait_variant) if gait_config is None else gait_config
+    cfg = SimConfig(controller=controller, gait=gcfg, n_ticks=n_ticks, log=log,
                     servo=servo, **({} if startup is None else {"startup": float(startup)}))
     params = default_params(controller) if params is None else params
     leaf0 = jax.tree.leaves(params)[0]
