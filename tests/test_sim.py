@@ -241,3 +241,10 @@ def test_evaluate_in_fixed_chunks_equals_one_call(monkeypatch):
     np.testing.assert_array_equal(one["z0"][0], one["z0"][2])
     with pytest.raises(ValueError, match="chunk=0"):
         sim.evaluate(pb, scen, key, controller="robotis", chunk=0)
+
+
+def test_simulate_takes_a_gait_config_or_a_variant_not_both():
+    from jaxwalk.gait import GaitConfig
+
+    with pytest.raises(ValueError, match="gait_variant or gait_config, not both"):
+        sim.simulate("default_gait", gait_variant="thesis", gait_config=GaitConfig())
