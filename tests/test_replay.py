@@ -457,8 +457,13 @@ def test_web_viewer_renders_robot_and_zmp(synthetic, tmp_path):
         shot = replay.screenshot_web(url, png, size=(1500, 600), timeout=120.0)
     finally:
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: jaxwalk stops the rerun server and exits 0
-        rc = proc.wait(30)
-    assert rc == 0, out.read_text()
+        try:
+            rc = proc.wait(30)
+        except subprocess.TimeoutExpired:  # fail, but leave no server behind (it would hold a core)
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            rc = "no exit 30 s after Ctrl-C"
+    assert rc == 0, f"{rc}: {out.read_text()}"
     assert f"in rerun's web viewer: {url}" in out.read_text()
     assert b"app_id=jaxwalk" in shot["state"]  # the viewer opened the served recording
     img = (imread(png)[..., :3] * 255).astype(np.uint8)
