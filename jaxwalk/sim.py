@@ -378,11 +378,12 @@ def _ids():
 
 
 # ------------------------------------------------------------------------------------ batches
-def build_rollouts(entries, key, model, n_steps=None, t_end=None):
+def build_rollouts(entries, key, model, n_steps=None, t_end=None, world_index=None):
     """Rollout inputs for a mix of scenarios: ``entries`` = [(scenario name, WorldSpec, count), ...].
 
     Plans are padded to a common length; rollout ``r`` (scenario-major order) gets the world
-    ``sample_world(spec, fold_in(key, r))`` of its entry's spec, with its terrain set to the
+    ``sample_world(spec, fold_in(key, world_index[r]))`` (``world_index`` default ``r``) of its entry's
+    spec, with its terrain set to the
     scenario's (what the plan was made for) and the scenario's deterministic pushes. Returns
     ``(RolloutInputs batch, n_ticks, scenario name per rollout)``.
     """
@@ -394,10 +395,13 @@ def build_rollouts(entries, key, model, n_steps=None, t_end=None):
     n_ticks = gait.plan_ticks(stacked)
     idx = np.repeat(np.arange(len(defs)), counts)
     key = jax.random.PRNGKey(key) if isinstance(key, int) else key
+    widx = np.arange(len(idx)) if world_index is None else np.asarray(world_index)
+    if widx.shape != idx.shape:
+        raise ValueError(f"world_index has {widx.shape[0] if widx.ndim else 0} entries, the entries have {len(idx)} rollouts")
     worlds, start = [], 0
     for (_, spec, c) in entries:
         randomize.check_spec(spec)
-        ii = jnp.arange(start, start + c)
+        ii = jnp.asarray(widx[start:start + c])
         worlds.append(jax.vmap(lambda i, spec=spec: randomize.sample_world(spec, jax.random.fold_in(key, i), model))(ii))
         start += c
     worlds = jax.tree.map(lambda *xs: jnp.concatenate(xs), *worlds)
@@ -446,8 +450,12 @@ def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=Non
 
 def _cycled(order, spec, seed, model, n_steps, t_end):
     uniq = list(dict.fromkeys(order))
+    # rollout i's world from fold_in(key, i), i its position in the cycling order, so that a world does not
+    # depend on the batch size (scenario-major positions would: the k-th rollout of the second scenario
+    # sat at count(first) + k)
+    widx = np.concatenate([np.flatnonzero(np.array(order) == nm) for nm in uniq])
     scen, n_ticks, per = build_rollouts([(nm, spec, order.count(nm)) for nm in uniq], jax.random.PRNGKey(seed),
-                                        model, n_steps, t_end)
+                                        model, n_steps, t_end, world_index=widx)
     # build_rollouts is scenario-major; permute back to the cycling order
     pos = {nm: list(np.flatnonzero(np.array(per) == nm)) for nm in uniq}
     perm = np.array([pos[nm].pop(0) for nm in order])

@@ -248,3 +248,20 @@ def test_simulate_takes_a_gait_config_or_a_variant_not_both():
 
     with pytest.raises(ValueError, match="gait_variant or gait_config, not both"):
         sim.simulate("default_gait", gait_variant="thesis", gait_config=GaitConfig())
+
+
+def test_a_rollouts_world_does_not_depend_on_the_batch_size():
+    """make_scenarios: rollout i of a scenario mix gets the world of fold_in(PRNGKey(seed), i) (its
+    docstring), so a batch of 6 is the first 6 rollouts of a batch of 12, world for world (before, the
+    worlds were drawn in scenario-major order and moved with the batch size)."""
+    names = ["short_walk", "stand"]
+    model = sim._model("johnny5")[0]
+    a, _, na = sim.make_scenarios(names, "thesis", 6, 0, model)
+    b, _, nb = sim.make_scenarios(names, "thesis", 12, 0, model)
+    assert na == nb[:6] == ["short_walk", "stand"] * 3
+    for x, y in zip(jax.tree.leaves(a.world), jax.tree.leaves(b.world)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y)[:6])
+    one, _, _ = sim.make_scenarios("stand", "thesis", 4, 0, model)  # rollout 1 of the mix is world 1
+    w1 = jax.tree.map(lambda x: np.asarray(x)[1], one.world.sensor)
+    for x, y in zip(jax.tree.leaves(w1), jax.tree.leaves(jax.tree.map(lambda x: np.asarray(x)[1], b.world.sensor))):
+        np.testing.assert_array_equal(x, y)
