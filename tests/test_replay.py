@@ -447,9 +447,12 @@ def test_web_viewer_renders_robot_and_zmp(synthetic, tmp_path):
     web, grpc = _free_ports(2)
     out = tmp_path / "serve.log"
     with open(out, "w") as f:
+        # SIGINT at its default in the child, as in a terminal: a test run started in the background of a
+        # non-interactive shell (`pytest ... &`) ignores SIGINT, the child would inherit that and Ctrl-C
+        # would never reach it
         proc = subprocess.Popen([sys.executable, "-m", "jaxwalk.cli", "replay", str(path), "--web", "--no-open",
                                  "--port", str(web), "--grpc-port", str(grpc)], stdout=f, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert replay.wait_for_port(web, 60.0, proc), out.read_text()
         url = replay.web_viewer_url(web, grpc)
