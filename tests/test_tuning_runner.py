@@ -385,23 +385,30 @@ def test_replay_is_deferred_without_rerun_and_rendered_later(tmp_path, monkeypat
         RUN.render_replay(tmp_path / "nothing")
 
 
+def _timed_job(monkeypatch):
+    """The wall-budget tests' job (8 generations x 4 candidates), its analytic evaluator, that evaluator
+    on a fake clock (10 "seconds" per device call of 4 x 5 rollouts) and the clock's cell. The replay is
+    deferred (rerun hidden): no simulation in these tests."""
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
+    job = make_job(gens=8, pop=4)
+    base = EV.analytic_evaluator(SearchSpace.from_job(job))
+    now = [0.0]
+
+    def slow(params, scenarios, key, differentiable=False):
+        now[0] += 10.0 * -(-int(np.shape(params.common.mass)[0] * scenarios.n_rollouts) // (4 * 5))
+        return base(params, scenarios, key)
+
+    return job, base, slow, now
+
+
 def test_max_wall_stops_in_time_for_the_heldout_comparison(tmp_path, capsys, monkeypatch):
     """With a wall-clock budget the runner stops before a generation that, with the held-out
     comparison, would not fit; it still writes the held-out report, says why, and --resume later
     continues the generations to the planned end with the same result as an uninterrupted run."""
-    import importlib.util
-
-    real_find_spec = importlib.util.find_spec  # replay deferred: no simulation in this test
-    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
-    job = make_job(gens=8, pop=4)
-    space = SearchSpace.from_job(job)
-    base = EV.analytic_evaluator(space)
-    now = [0.0]
-
-    def slow(params, scenarios, key, differentiable=False):  # 10 "seconds" per device call
-        now[0] += 10.0 * -(-int(np.shape(params.common.mass)[0] * scenarios.n_rollouts) // (4 * 5))
-        return base(params, scenarios, key)
-
+    job, base, slow, now = _timed_job(monkeypatch)
     clock = lambda: now[0]  # noqa: E731
     calls = RUN._heldout_calls(job)  # 7 candidates x 2 x 3 held-out rollouts in chunks of 4 x 5
     assert calls == -(-7 * 6 // 20) == 3
@@ -430,19 +437,7 @@ def test_max_wall_without_interim_heldout_spends_the_call_on_generations(tmp_pat
     generation leaves only the checkpoint (no report), the prediction reserves no held-out time until
     the last generation, and the call that finishes the generations writes the usual report, with the
     same result as an uninterrupted run."""
-    import importlib.util
-
-    real_find_spec = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
-    job = make_job(gens=8, pop=4)
-    space = SearchSpace.from_job(job)
-    base = EV.analytic_evaluator(space)
-    now = [0.0]
-
-    def slow(params, scenarios, key, differentiable=False):  # 10 "seconds" per device call
-        now[0] += 10.0 * -(-int(np.shape(params.common.mass)[0] * scenarios.n_rollouts) // (4 * 5))
-        return base(params, scenarios, key)
-
+    job, base, slow, now = _timed_job(monkeypatch)
     clock = lambda: now[0]  # noqa: E731
     out = tmp_path / "run"
     res = RUN.run(job, out, evaluator=slow, progress="none", max_wall=70.0, clock=clock, interim_heldout=False)
@@ -461,13 +456,8 @@ def test_max_wall_without_interim_heldout_spends_the_call_on_generations(tmp_pat
 def test_max_wall_discounts_the_compile_time_of_the_first_generation(tmp_path, monkeypatch):
     """A first generation that spends 50 of its 60 s compiling (a cold GPU lease) must not read as a
     60 s generation: the prediction uses the walls less the compile time, so the call goes on."""
-    import importlib.util
-
-    real_find_spec = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "rerun" else real_find_spec(n, *a))
-    job = make_job(gens=8, pop=4)
-    base = EV.analytic_evaluator(SearchSpace.from_job(job))
-    now, comp = [0.0], [0.0]
+    job, base, _, now = _timed_job(monkeypatch)
+    comp = [0.0]
 
     def slow(params, scenarios, key, differentiable=False):  # 60 s, of them 50 s compiling, then 10 s
         first = comp[0] == 0.0
