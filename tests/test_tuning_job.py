@@ -61,6 +61,9 @@ def test_defaults_and_fingerprint():
     (('path = "balance.foot_roll_gyro_p_gain"', 'path = "balance.nope"'), r"search\[0\]\.path: 'balance\.nope' is not a parameter leaf"),
     (('path = "balance.foot_roll_gyro_p_gain"', 'path = "joint_feedback.p"'), r"array leaf of shape \(12,\)"),
     (('path = "balance.foot_roll_gyro_p_gain"', 'path = "joint_feedback.p[12]"'), r"index 12 is outside \[0, 11\]"),
+    (('path = "balance.foot_roll_gyro_p_gain"', 'path = "balance.foot_pitch_torque_p_gain"'),
+     r"search\[0\]\.path = 'balance\.foot_pitch_torque_p_gain' has no effect: preset 'robotis' keeps "
+     r"common\.pitch_torque_uses_roll_gains = 1 .* applies balance\.foot_roll_torque_p_gain in its place"),
     (('[objective]', '[optimizer]\nkind = "openai_es"\npopulation = 7\n[objective]'), r"must be even"),
     (('[objective]', '[optimizer]\ngenerations = 2.5\n[objective]'), r"optimizer\.generations = 2\.5 must be of type int"),
     (('[objective]', '[optimizer]\nsigma0 = true\n[objective]'), r"optimizer\.sigma0 = True must be of type float"),

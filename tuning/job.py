@@ -24,7 +24,7 @@ import numpy as np
 
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
-from jaxwalk.limits import export_range
+from jaxwalk.limits import effective_path, export_range
 from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.types import Controller
 from tuning import scenarios as MIX
@@ -318,6 +318,12 @@ def _search(r: _Reader, tables: list, preset: Optional[str]) -> tuple:
         if path in seen:
             r.err(f"{p}.path = {path!r} is searched twice")
         seen.add(path)
+        if base is not None and index is None and tuple(effective_path(base, parts)) != tuple(parts):
+            # a leaf the controller never reads: CMA-ES would random-walk it and the export would show a
+            # value the robot ignores (the ROBOTIS pitch-torque PD takes the roll-torque gains)
+            r.err(f"{p}.path = {path!r} has no effect: preset {preset!r} keeps common.pitch_torque_uses_roll_gains "
+                  f"= 1 (the ROBOTIS setBalanceParam bug the robot runs, docs/robotis_params.md §5), so the "
+                  f"controller applies {'.'.join(effective_path(base, parts))} in its place: search that leaf")
         if lower is None or upper is None:
             continue
         meta = JP.leaf_meta(parts)
