@@ -82,6 +82,9 @@ FORMAT_FILES = {"jaxwalk": (JAXWALK_FILE,), "robotis": (BALANCE_FILE, JOINT_FILE
 # differs cannot be expressed by the ROBOTIS files.
 _ROBOT_FIXED = {("common", "mass"): P.ROBOTIS_MASS, ("common", "gravity"): 9.8, ("common", "dt"): 0.008}
 _ROBOT_FIXED.update({("saturation", f): v for f, v in zip(P.Saturation._fields, P.Saturation())})
+# groups a jaxwalk file may lack (written before they existed): their defaults, which change nothing
+# (gait: the stair options, 0 = off)
+_OPTIONAL_GROUPS = ("gait",)
 _F32_MAX = float(np.finfo(np.float32).max)
 _F32_TINY = float(np.finfo(np.float32).tiny)
 
@@ -213,6 +216,12 @@ def _check_format(params: P.Params, fmt: str, kind: str) -> P.Params:
             raise ExportError(f"parameter {'.'.join(path)} = {got!r} [{unit}] cannot be expressed by the ROBOTIS "
                               f"files: the robot's walking module hard-codes {want!r} (a C++ change, "
                               f"docs/robotis_params.md §5)")
+    for f in P.GaitOptions._fields:
+        v = _f(getattr(params.gait, f))
+        if v != 0.0:
+            raise ExportError(f"parameter gait.{f} = {v!r} [{P.leaf_meta(('gait', f)).unit}] cannot be expressed by "
+                              f"the ROBOTIS files: the ROBOTIS walking module has no stair options (jaxwalk's GPG "
+                              f"only; export --format jaxwalk for the jaxwalk runtime)")
     bp = params.balance
     b = _f(params.common.pitch_torque_uses_roll_gains)
     for f in ("p", "d"):
@@ -465,6 +474,9 @@ def _params_from_jaxwalk(path: Path, doc) -> Exported:
     for g in P.Params._fields:
         cls = type(getattr(default, g))
         entries = groups.get(g)
+        if entries is None and g in _OPTIONAL_GROUPS:  # files written before the group existed: its defaults
+            out.append(getattr(default, g))
+            continue
         if not isinstance(entries, dict):
             raise ExportError(f"{path}: parameter group {g!r} is missing")
         bad = set(entries) - set(cls._fields)

@@ -274,8 +274,28 @@ class Safety(NamedTuple):
     comm_enable: Annotated[Leaf, LeafMeta("1", 0.0, 1.0, "comm-breakdown detection stops the robot")] = 1.0
 
 
+class GaitOptions(NamedTuple):
+    """Stair options of the GPG as searchable leaves (issue 22; :mod:`jaxwalk.gait.stair_options`). The
+    thesis proposes them (7.4) but built none; 0 = off, i.e. the thesis GPG. A rollout applies them
+    only where its ``SimConfig.gait_from_params`` is on (a tuning job that searches a ``gait.*`` leaf);
+    otherwise the static ``GaitConfig`` fields of the same names hold. The ROBOTIS walking module has
+    no such option (robotis export refuses them non-zero)."""
+
+    # rad, + = forward; |lean| <= PlanLimits.max_abs_tilt (30 deg)
+    stair_lean: Annotated[Leaf, LeafMeta(
+        "rad", -0.5, 0.5, "CoB pitch 0 -> lean -> 0 over each upper-support step (thesis 7.4: relieve the knees)",
+        source="thesis 7.4 proposal, no value given; 0 = off")] = 0.0
+    stair_lead_lean: Annotated[Leaf, LeafMeta(
+        "rad", -0.5, 0.5, "the same over each lower-support step (< 0 leans back, frees the lead hip)",
+        source="beyond the thesis (jaxwalk.gait.stair_options); 0 = off")] = 0.0
+    stair_cob_drop: Annotated[Leaf, LeafMeta(
+        "m", 0.0, 0.3, "CoB height lowered at the end of each step leaving the feet on two levels (7.4)",
+        source="thesis 7.4 proposal ('bring the CoB down'), no value given; 0 = off")] = 0.0
+
+
 class Params(NamedTuple):
-    """All balance-control parameters (a pytree; leaves are floats or float arrays)."""
+    """All balance-control parameters (a pytree; leaves are floats or float arrays), plus the GPG's
+    searchable stair options (``gait``)."""
 
     common: Common = Common()
     balance: BalanceParam = BalanceParam()
@@ -285,6 +305,7 @@ class Params(NamedTuple):
     saturation: Saturation = Saturation()
     thesis: Thesis = Thesis()
     safety: Safety = Safety()
+    gait: GaitOptions = GaitOptions()
 
 
 # --------------------------------------------------------------------------------------------- presets

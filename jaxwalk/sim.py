@@ -82,6 +82,9 @@ class SimConfig:
     # "dynamixel" = the H54 cascade of jaxwalk.servo per substep, 8 ms command latency, overload shutdown;
     # "dynamixel_mid" / "dynamixel_soft" = the same with the loops x0.7 / x0.5 (jaxwalk.servo.VARIANTS)
     servo: str = SV.DEFAULT_SERVO
+    # the GPG's stair options from each rollout's params.gait (jaxwalk.params.GaitOptions: a search over
+    # them gives every candidate its own reference) instead of the static gait config's fields
+    gait_from_params: bool = False
 
     @property
     def startup_ticks(self) -> int:
@@ -190,6 +193,12 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     return sp, m
 
 
+def reference(params, scenario: RolloutInputs, cfg: SimConfig) -> gait.GaitReference:
+    """A rollout's gait reference (S_global, ``cfg.n_ticks``): the GPG of ``cfg.gait`` on the scenario's
+    plan, with the stair options of ``params.gait`` where ``cfg.gait_from_params`` (pure; vmap it)."""
+    return gait.generate(scenario.plan, cfg.gait, cfg.n_ticks, options=params.gait if cfg.gait_from_params else None)
+
+
 def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     """One closed-loop rollout; pure (vmap/jit it). Returns ``(Outcome, Log or None)``.
 
@@ -207,7 +216,7 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     dyn = cfg.servo != "spring"
     if dyn:
         sp, m = dynamixel_model(m, world.model, cfg.servo)
-    ref_g = gait.generate(scenario.plan, cfg.gait, cfg.n_ticks)
+    ref_g = reference(params, scenario, cfg)
     ref_r = gait.to_robot_frame(ref_g)
     nbody = mx.nbody
     pelvis = 1
@@ -482,7 +491,7 @@ def rollout_entries(mix) -> list:
 
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
-             servo: Optional[str] = None, sole: str = "rubber"):
+             servo: Optional[str] = None, sole: str = "rubber", gait_from_params: bool = False):
     """Every candidate on the same rollouts (the tuning evaluator: ``tuning.evaluators.sim_evaluator``).
 
     ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: the
@@ -497,12 +506,14 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     one shape and reuses one compiled program: the tuning runner sets it to its generation's
     batch, and the held-out comparison (more candidates and rollouts) then costs no second
     compilation (~100 s on a GPU). ``None``: one call of P*R. ``progress(done, total)``: called
-    after each device call with the rollouts done so far (of P*R).
+    after each device call with the rollouts done so far (of P*R). ``gait_from_params``: each
+    candidate's ``params.gait`` sets the GPG's stair options (a job that searches ``gait.*`` leaves).
     """
     servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
     model, mx = _model(robot, sole)
     scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
-    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo)
+    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo,
+                    gait_from_params=gait_from_params)
     if differentiable and servo != "spring":
         # the encoder's rounding and the servo's clips have no useful derivative: gradients stay on the spring
         raise ValueError(f"servo={servo!r}: gradient evaluation needs servo='spring' (the Dynamixel encoder "

@@ -118,6 +118,8 @@ def test_dynparam_export_enforces_the_cfg_ranges(tmp_path):
     (lambda p: p._replace(saturation=p.saturation._replace(foot_z=0.03)), "robotis", "saturation.foot_z"),
     (lambda p: p._replace(common=p.common._replace(pitch_torque_uses_roll_gains=0.0)), "robotis", "setBalanceParam applies the roll-torque gains"),
     (lambda p: p._replace(balance=p.balance._replace(foot_z_force_d_gain=1e-40)), "robotis", "float32"),
+    (lambda p: p._replace(gait=p.gait._replace(stair_lean=0.1)), "robotis",
+     r"gait\.stair_lean = 0\.1 \[rad\] cannot be expressed .* no stair options"),
 ])
 def test_refusals_write_nothing(tmp_path, mutate, fmt, match):
     with pytest.raises(ex.ExportError, match=match):
@@ -308,3 +310,25 @@ def test_export_headers_cite_a_document_in_the_repository(tmp_path):
     # the 30 keys and their thor-mang ranges are in it
     for k in BALANCE_KEYS:
         assert k in doc or k.replace("roll", "{roll,pitch}") in doc or "_cut_off_frequency" in k or "_gain" in k
+
+
+def test_stair_options_roundtrip_and_a_file_without_them_loads_them_off(tmp_path):
+    """The jaxwalk format carries the GPG's stair options (params.gait, issue 22); a file written before
+    the group existed (the recorded exports in experiments/results) loads with them off (0)."""
+    import yaml
+
+    p = P.default_params("thesis_start")
+    p = p._replace(gait=p.gait._replace(stair_lean=0.12, stair_cob_drop=0.04), thesis=p.thesis._replace(zmp_p=0.01))
+    ex.export(p, tmp_path / "o", "jaxwalk", kind="thesis")
+    back = ex.load(tmp_path / "o").params
+    assert ex.params_equal(back, p) and float(back.gait.stair_cob_drop) == 0.04
+    doc = yaml.safe_load((tmp_path / "o/jaxwalk_params.yaml").read_text())
+    del doc["parameters"]["gait"]
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old/jaxwalk_params.yaml").write_text(yaml.safe_dump(doc))
+    old = ex.load(tmp_path / "old").params
+    assert ex.params_equal(old, p._replace(gait=P.GaitOptions()))
+    del doc["parameters"]["thesis"]  # the other groups stay required
+    (tmp_path / "old/jaxwalk_params.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(ex.ExportError, match="parameter group 'thesis' is missing"):
+        ex.load(tmp_path / "old")

@@ -118,3 +118,34 @@ def test_check_reach_makes_the_generator_flag_out_of_reach_plans():
     assert not generate_numpy(plan).infeasible[0]
     assert generate_numpy(plan, GaitConfig(check_reach=True)).infeasible[0]
     assert not generate_numpy(SC.get("stairs_up_5cm").plan(), GaitConfig(check_reach=True)).infeasible[0]
+
+
+def test_stair_options_as_values_equal_the_static_options_and_batch_per_candidate():
+    """Issue 22 item 3: the options a search gives each candidate (``params.gait``, traced under vmap)
+    make the same reference as the static GaitConfig fields; zeros change nothing; one batch carries
+    several option sets, each its own reference."""
+    import jax
+    import jax.numpy as jnp
+
+    from jaxwalk.params import GaitOptions
+
+    st = SC.get("stairs_up_10cm").plan()
+    n = gait.plan_ticks(st, 0.008)
+    vals = dict(stair_lean=0.15, stair_lead_lean=-0.25, stair_cob_drop=0.04)
+    static = generate_numpy(st, GaitConfig(**vals))
+    as_values = generate_numpy(st, GaitConfig(), options=GaitOptions(**vals))
+    for f in static._fields:
+        np.testing.assert_array_equal(np.asarray(getattr(static, f)), np.asarray(getattr(as_values, f)), err_msg=f)
+    off, zeros = generate_numpy(st), generate_numpy(st, options=GaitOptions())
+    for f in off._fields:
+        np.testing.assert_array_equal(np.asarray(getattr(off, f)), np.asarray(getattr(zeros, f)), err_msg=f)
+    with pytest.raises(ValueError, match=r"give each value once"):
+        generate_numpy(st, GaitConfig(stair_lean=0.1), options=GaitOptions())
+    # JAX, two candidates in one vmap: each matches its own static reference (float32 against float64)
+    cand = GaitOptions(*(jnp.array([0.0, v], jnp.float32) for v in (0.15, -0.25, 0.04)))
+    refs = jax.jit(jax.vmap(lambda o: gait.generate(st, GaitConfig(), n, options=o)))(cand)
+    for i, want in enumerate((off, static)):
+        for f in ("cob_pos", "cob_rpy", "rf_pos", "lf_pos"):
+            np.testing.assert_allclose(np.asarray(getattr(refs, f))[i], np.asarray(getattr(want, f)), atol=2e-4,
+                                       err_msg=f"candidate {i}: {f}")
+    assert float(np.max(np.abs(np.asarray(refs.cob_rpy)[1, :, 1] - np.asarray(refs.cob_rpy)[0, :, 1]))) > 0.2

@@ -265,3 +265,31 @@ def test_a_rollouts_world_does_not_depend_on_the_batch_size():
     w1 = jax.tree.map(lambda x: np.asarray(x)[1], one.world.sensor)
     for x, y in zip(jax.tree.leaves(w1), jax.tree.leaves(jax.tree.map(lambda x: np.asarray(x)[1], b.world.sensor))):
         np.testing.assert_array_equal(x, y)
+
+
+def test_each_candidate_walks_the_reference_of_its_own_stair_options():
+    """Issue 22 item 3: with SimConfig.gait_from_params a rollout's reference (``sim.reference``, the one
+    ``sim.rollout`` walks) takes the stair options from its params.gait, so one batch carries several
+    option sets: options 0 give the static thesis GPG's reference, lean 0.2 rad + CoB drop 4 cm the
+    static GPG with those options (float32 against float64); without the flag params.gait is ignored."""
+    import dataclasses
+
+    from jaxwalk import scenarios as SC
+    from jaxwalk.gait.numpy_generator import generate_numpy
+
+    n = 340  # 2.72 s: the CoB drop starts at tick 219, the lean on the first upper-support step at 331
+    plan = SC.get("stairs_up_5cm").plan()
+    scen = sim.RolloutInputs(plan=jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * 2), plan), world=None, z0=None)
+    pb = sim.broadcast_params(sim.default_params("thesis"), 2)
+    pb = pb._replace(gait=pb.gait._replace(stair_lean=jnp.array([0.0, 0.2]), stair_cob_drop=jnp.array([0.0, 0.04])))
+    g = sim.controller_gait("thesis")
+    static = [generate_numpy(plan, gc, n) for gc in (g, dataclasses.replace(g, stair_lean=0.2, stair_cob_drop=0.04))]
+    for flag, wants in ((True, static), (False, static[:1] * 2)):
+        cfg = sim.SimConfig(controller="thesis", gait=g, n_ticks=n, gait_from_params=flag)
+        ref = jax.device_get(jax.jit(jax.vmap(lambda p, s: sim.reference(p, s, cfg)))(pb, scen))
+        for i, want in enumerate(wants):
+            for f in ("cob_pos", "cob_rpy", "rf_pos", "lf_pos"):
+                np.testing.assert_allclose(getattr(ref, f)[i], getattr(want, f), atol=2e-4,
+                                           err_msg=f"gait_from_params={flag}, rollout {i}: {f}")
+    assert float(static[0].cob_pos[n - 1, 2] - static[1].cob_pos[n - 1, 2]) > 0.02
+    assert float(np.max(static[1].cob_rpy[:, 1] - static[0].cob_rpy[:, 1])) > 0.01

@@ -28,7 +28,7 @@ metric = "success_rate"
 
 
 def test_example_jobs_parse():
-    for name in ("quickstart", "robotis_default_gait", "thesis_stairs"):
+    for name in ("quickstart", "robotis_default_gait", "thesis_stairs", "stairs_gait_options"):
         job = J.load(JOBS / f"{name}.toml")
         assert job.name == name
         for s in job.search:
@@ -135,3 +135,33 @@ def test_search_bounds_past_the_export_range_need_an_explicit_key():
     with pytest.raises(J.JobError, match=r"upper = 0\.3 is outside the export range \[0\.0, 0\.09\] \[m/m\] of thesis\.zmp_p"):
         J.loads(BASE.replace('path = "balance.foot_roll_gyro_p_gain"', 'path = "thesis.zmp_p"').replace(
             "upper = 1.0", "upper = 0.3"))
+
+
+def test_a_search_over_the_stair_options_gives_each_candidate_its_own_reference(monkeypatch):
+    """Issue 22 item 3: ``gait.*`` leaves are searchable; a job that searches one makes the evaluator
+    build every candidate's reference from its params.gait (SimConfig.gait_from_params), and a job
+    that searches none leaves the static GPG (the compiled programs of earlier jobs) as it was."""
+    import sys
+    import types
+
+    import numpy as np
+
+    from tuning import evaluators as EV
+    from tuning.space import SearchSpace
+
+    txt = (BASE.replace('controller = "robotis"', 'controller = "thesis"').replace('preset = "robotis"', 'preset = "thesis_start"')
+           .replace('path = "balance.foot_roll_gyro_p_gain"\nlower = 0.0\nupper = 1.0',
+                    'path = "gait.stair_lean"\nlower = 0.0\nupper = 0.3\n[[search]]\npath = "gait.stair_cob_drop"\n'
+                    'lower = 0.0\nupper = 0.08'))
+    job = J.loads(txt)
+    with pytest.raises(J.JobError, match=r"search\[0\]\.upper = 0\.9 is outside the safe range \[-0\.5, 0\.5\]"):
+        J.loads(txt.replace("upper = 0.3", "upper = 0.9"))
+    space = SearchSpace.from_job(job)
+    batch = space.params_batch(np.array([[0.0, 0.0], [1.0, 1.0]]))
+    np.testing.assert_allclose(np.asarray(batch.gait.stair_lean), [0.0, 0.3])
+    np.testing.assert_allclose(np.asarray(batch.gait.stair_cob_drop), [0.0, 0.08])
+    seen = []
+    monkeypatch.setitem(sys.modules, "jaxwalk.sim", types.SimpleNamespace(evaluate=lambda *a, **kw: seen.append(kw)))
+    EV.sim_evaluator(job)(batch, job.scenarios, None)
+    EV.sim_evaluator(J.loads(BASE))(batch, job.scenarios, None)
+    assert seen[0].get("gait_from_params") is True and "gait_from_params" not in seen[1]

@@ -58,6 +58,8 @@ def sim_evaluator(job: Job) -> Callable:
 
     # only what differs from jaxwalk.sim's defaults (evaluators written before the keys existed keep working)
     sv = {k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber")) if v != d}
+    if any(s.path.startswith("gait.") for s in job.search):  # the GPG's stair options per candidate
+        sv["gait_from_params"] = True
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:

@@ -138,8 +138,14 @@ def _quintic_pose(t, t0, t1, p0, p1, xp):
     return p0 + d * sw.min_jerk((t - t0) / xp.maximum(t1 - t0, 1e-9))[..., None]
 
 
-def generate(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Optional[int] = None) -> GaitReference:
+def generate(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Optional[int] = None,
+             options=None) -> GaitReference:
     """GaitReference with a leading time axis (n_ticks,) at ``config.dt`` covering the plan (S_global).
+
+    ``options``: the stair options as values, an object with ``stair_lean``, ``stair_lead_lean`` and
+    ``stair_cob_drop`` (e.g. :class:`jaxwalk.params.GaitOptions`; scalars or traced arrays, so a batch
+    of candidates can carry its own); ``None`` takes the config's static fields. With ``options`` the
+    config's own stair options must be 0 (one source for each value).
 
     ``n_ticks`` defaults to :func:`jaxwalk.gait.footsteps.plan_ticks` (needs a concrete plan; pass
     it explicitly under jit/vmap). Ticks past the plan end hold the final stance.
@@ -149,10 +155,11 @@ def generate(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Opt
     """
     import jax.numpy as jnp  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
 
-    return generate_xp(plan, config, n_ticks, xp=jnp, preview=preview_scan)
+    return generate_xp(plan, config, n_ticks, xp=jnp, preview=preview_scan, options=options)
 
 
-def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], *, xp, preview) -> GaitReference:
+def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], *, xp, preview,
+                options=None) -> GaitReference:
     """The generator assembly (thesis Fig. 3.1) written once against the array namespace ``xp``.
 
     ``preview(gains, zmp_ref_ext (n_ticks + N, 2)) -> (x (n_ticks, 2, 3), zmp_model (n_ticks, 2))``
@@ -164,8 +171,17 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
     if n_ticks is None:
         n_ticks = plan_ticks(plan, cfg.dt)
     plan = FootstepPlan(*(xp.asarray(a) for a in plan))
-    if cfg.stair_cob_drop:  # static: off keeps the plan untouched
-        plan = apply_cob_drop(plan, cfg.stair_cob_drop, cfg.stair_min_rise)
+    if options is None:  # static: off keeps the plan and the pose untouched
+        lean, lead_lean, drop = cfg.stair_lean, cfg.stair_lead_lean, cfg.stair_cob_drop
+        use_drop, use_lean = bool(drop), bool(lean or lead_lean)
+    else:  # values (traced under vmap): always applied, 0 adds exactly 0
+        if cfg.stair_lean or cfg.stair_lead_lean or cfg.stair_cob_drop:
+            raise ValueError("generate(options=...) with non-zero stair options in the GaitConfig: give each "
+                             "value once (the config's stair_lean, stair_lead_lean, stair_cob_drop must be 0)")
+        lean, lead_lean, drop = options.stair_lean, options.stair_lead_lean, options.stair_cob_drop
+        use_drop = use_lean = True
+    if use_drop:
+        plan = apply_cob_drop(plan, drop, cfg.stair_min_rise)
     fdt = xp.result_type(float)
     plan = plan._replace(t_end=plan.t_end.astype(fdt), moving_foot=plan.moving_foot.astype(xp.int32),
                          bypass_valid=plan.bypass_valid.astype(bool), rf=plan.rf.astype(fdt), lf=plan.lf.astype(fdt))
@@ -218,10 +234,9 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
     # ---------------------------------------------------------------- CoB orientation (Sec. 3.5.3)
     cob_rpy_prev = xp.concatenate([plan.cob_rpy[:1], plan.cob_rpy[:-1]], axis=0)
     cob_rpy = _quintic_pose(t, g(tim.t_start), g(tim.t_end), g(cob_rpy_prev), g(plan.cob_rpy), xp)
-    if cfg.stair_lean or cfg.stair_lead_lean:  # upper-body lean on stairs (thesis 7.4)
-        lean = lean_profile(t, g(tim.t_start), g(tim.t_end), j, plan, cfg.stair_lean, cfg.stair_lead_lean,
-                            cfg.stair_min_rise)
-        cob_rpy = xp.concatenate([cob_rpy[:, :1], cob_rpy[:, 1:2] + lean[:, None], cob_rpy[:, 2:]], axis=-1)
+    if use_lean:  # upper-body lean on stairs (thesis 7.4)
+        pitch = lean_profile(t, g(tim.t_start), g(tim.t_end), j, plan, lean, lead_lean, cfg.stair_min_rise)
+        cob_rpy = xp.concatenate([cob_rpy[:, :1], cob_rpy[:, 1:2] + pitch[:, None], cob_rpy[:, 2:]], axis=-1)
     yaw = cob_rpy[:, 2]
     c, s = xp.cos(yaw), xp.sin(yaw)
     ox, oy = cfg.cob_offset

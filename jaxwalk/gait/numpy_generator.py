@@ -36,9 +36,11 @@ def preview_run(gains, p_ref_ext, x0=None):
     return xs, ps
 
 
-def generate_numpy(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Optional[int] = None) -> GaitReference:
-    """:func:`jaxwalk.gait.generate` in NumPy float64 (S_global, leading time axis (n_ticks,))."""
-    return generate_xp(plan, config, n_ticks, xp=np, preview=preview_run)
+def generate_numpy(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Optional[int] = None,
+                   options=None) -> GaitReference:
+    """:func:`jaxwalk.gait.generate` in NumPy float64 (S_global, leading time axis (n_ticks,)); ``options``
+    as there (the stair options as values, e.g. an exported ``params.gait``)."""
+    return generate_xp(plan, config, n_ticks, xp=np, preview=preview_run, options=options)
 
 
 __all__ = ["generate_numpy", "preview_run"]
