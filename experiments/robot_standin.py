@@ -95,7 +95,6 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
     from jaxwalk import servo as SV
     from jaxwalk.balance.phases import ROBOTIS_PHASE_NAMES
     from jaxwalk.gait import straight_walk
-    from jaxwalk.gait.numpy_generator import generate_numpy
     from jaxwalk.runtime import Runtime
 
     rt = Runtime.from_file(params_path)
@@ -117,7 +116,7 @@ def run(params_path, variant="nominal", n_steps=10, extra_ticks=50, verbose=True
         m = robot.load_model(variant, terrain=randomize.true_terrain(world), sole=sole)
         z0 = float(scen.z0[0])
     rt.load_plan(plan)
-    ref_g = generate_numpy(plan, rt.gait_config)  # S_global: the plan frame
+    ref_g = rt.plan_reference(plan)  # S_global: the plan frame (the export's stair options included)
     n_sub = int(round(0.008 / timestep))
     if n_sub < 1 or abs(n_sub * timestep - 0.008) > 1e-12:
         raise ValueError(f"timestep={timestep} s must divide the 8 ms tick")

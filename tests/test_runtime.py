@@ -193,3 +193,26 @@ def test_huge_finite_readings_do_not_raise(kind):
                 m = m._replace(ft_r=np.full(6, 1e200), imu_quat=np.full(4, 1e100), imu_gyro=np.full(3, 1e300))
             q, st = rt.step(m, t)
             assert np.isfinite(q).all()
+
+
+def test_the_runtime_walks_the_exported_stair_options(tmp_path):
+    """Issue 22 item 5: an export that carries searched stair options (params.gait) makes the robot PC's
+    reference the one the simulator tuned (NumPy GPG with those options); options given twice are refused."""
+    import dataclasses
+
+    from jaxwalk import scenarios as SC
+    from jaxwalk.gait.generator import GaitConfig
+    from jaxwalk.gait.numpy_generator import generate_numpy
+
+    p = default_params("thesis_start")
+    p = p._replace(gait=p.gait._replace(stair_lean=0.15, stair_cob_drop=0.04), thesis=p.thesis._replace(zmp_p=0.01))
+    ex.export(p, tmp_path / "o", "jaxwalk", kind="thesis")
+    rt = Runtime.from_file(tmp_path / "o")
+    plan = SC.get("stairs_up_5cm").plan()
+    want = generate_numpy(plan, dataclasses.replace(rt.gait_config, stair_lean=0.15, stair_cob_drop=0.04))
+    got = rt.plan_reference(plan)
+    for f in ("cob_pos", "cob_rpy", "rf_pos", "lf_pos"):
+        np.testing.assert_array_equal(getattr(got, f), getattr(want, f), err_msg=f)
+    assert np.max(np.abs(got.cob_rpy[:, 1] - generate_numpy(plan, rt.gait_config).cob_rpy[:, 1])) > 0.1
+    with pytest.raises(ValueError, match=r"stair options twice"):
+        Runtime(p, kind="thesis", gait_config=GaitConfig(variant="thesis", stair_lean=0.1))

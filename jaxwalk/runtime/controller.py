@@ -108,6 +108,13 @@ class Runtime:
         self.gait_config = gait_config or GaitConfig(variant="robotis" if kind == "robotis" else "thesis")
         if abs(self.gait_config.dt - self.dt) > 1e-12:
             raise ValueError(f"gait_config.dt = {self.gait_config.dt} s differs from common.dt = {self.dt} s")
+        # the GPG's stair options of the export (params.gait, searched by a tuning job): the plan's reference
+        # takes them as the simulator did; a gait_config with its own non-zero options as well is refused
+        g = self.params.gait
+        self.gait_options = g if any(float(getattr(g, f)) != 0.0 for f in g._fields) else None
+        cfg_opts = {f: getattr(self.gait_config, f) for f in g._fields if getattr(self.gait_config, f) != 0.0}
+        if self.gait_options is not None and cfg_opts:
+            raise ValueError(f"stair options twice: the parameters' gait group and gait_config {cfg_opts}: give them once")
         self.freeze_time = float(self.params.safety.freeze_time) if safety else math.inf
         self.refs: list = []
         self.ref_robot: Optional[GaitReference] = None
@@ -121,10 +128,14 @@ class Runtime:
         return cls(ex.params, **kw)
 
     # ------------------------------------------------------------------ plan
+    def plan_reference(self, plan, n_ticks: Optional[int] = None) -> GaitReference:
+        """The plan's reference in S_global (NumPy GPG with this runtime's gait config and stair options)."""
+        return generate_numpy(plan, self.gait_config, n_ticks, options=self.gait_options)
+
     def load_plan(self, plan, n_ticks: Optional[int] = None) -> GaitReference:
         """Generate the plan's reference once (NumPy :func:`generate_numpy`), refuse an infeasible plan,
         and restart the controller. Returns the S_robot reference (leading time axis)."""
-        ref = generate_numpy(plan, self.gait_config, n_ticks)
+        ref = self.plan_reference(plan, n_ticks)
         if bool(np.any(ref.infeasible)):
             raise ValueError("footstep plan is infeasible (jaxwalk.gait.check_plan / swing planning, thesis 3.4.2): "
                              "run jaxwalk.gait.validate_plan(plan) for the offending step")
