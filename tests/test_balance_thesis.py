@@ -171,6 +171,33 @@ def test_safety_stop_holds_command(fault):
         assert not d.stopped
 
 
+@pytest.mark.parametrize("kind", ["thesis", "robotis"])
+def test_fall_detection_measures_the_tilt_against_the_commanded_lean(kind):
+    """Sec. 4.3.2's |pitch| > 0.23 rad, taken against the commanded CoB pitch: a planned 0.3 rad lean
+    (the GPG's stair options) that the body follows is no fall; 0.3 rad beyond it is, at once."""
+    ref_s = reference_stream(1.0)
+    rpy = ref_s.cob_rpy.copy()
+    rpy[:, 1] = 0.3
+    ref_s = ref_s._replace(cob_rpy=rpy)
+    p = _params() if kind == "thesis" else default_params("robotis")
+    p = p._replace(safety=p.safety._replace(fall_enable=1.0, comm_enable=0.0))
+    # the ROBOTIS IMU low-pass (40 Hz, alpha 0.668 per 8 ms tick) passes 0.23 of the 0.3 rad step at its
+    # second tick (0.668 x 0.3 = 0.20, 0.890 x 0.3 = 0.27 rad)
+    late = 1 if kind == "robotis" else 0
+    for tilt, k_fault, want in ((0.3, 0, None), (0.6, 40, 40 + late)):
+        meas_s = measurement_stream(ref_s, seed=2)
+        q = meas_s.imu_quat.copy()
+        q[:] = body_roll_pitch_quat(0.0, 0.3)
+        q[k_fault:] = body_roll_pitch_quat(0.0, tilt)
+        meas_s = meas_s._replace(imu_quat=q)
+        st = init_state(p, tick(ref_s, 0), tick(meas_s, 0))
+        stops = []
+        for k in range(len(ref_s.t)):
+            st, _, d = control_tick(st, tick(ref_s, k), tick(meas_s, k), p, kind)
+            stops.append(bool(d.stopped))
+        assert (stops.index(True) if any(stops) else None) == want, (kind, tilt)
+
+
 def test_open_loop_passthrough():
     ref_s = reference_stream(0.2)
     meas_s = measurement_stream(ref_s)

@@ -169,7 +169,8 @@ def step(state: BalanceState, ref, meas, params):
     lf_pos, lf_rpy = apply_adjustment(ref.lf_pos, ref.lf_rpy, lf_adj, rot_feet[1])
     poses = xp.stack([ref.cob_pos + cob_adj[0:3], ref.cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy])
 
-    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2], imu_c[3], params.safety, c.dt)
+    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2] - ref.cob_rpy[0], imu_c[3] - ref.cob_rpy[1],
+                                         params.safety, c.dt)  # tilt against the commanded CoB (see thesis.py)
     poses = xp.where(stop, state.last_poses, poses)
 
     new = state._replace(imu_f=imu_f, ft_f=ft_f, imu_e=e_imu, ft_e=e_ft, fz_traj=traj, safety=sf,

@@ -26,7 +26,9 @@ def safety_init(xp, dtype, meas=None):
 
 
 def fall_detected(roll, pitch, fall_angle):
-    """``|roll| > 0.23 rad or |pitch| > 0.23 rad`` (Sec. 4.3.2)."""
+    """``|roll| > 0.23 rad or |pitch| > 0.23 rad`` (Sec. 4.3.2). The controllers pass the body tilt
+    against the commanded CoB roll / pitch, which is 0 in every gait of the thesis (the Sec. 4.3.2
+    absolute tilt there); a planned lean (the GPG's stair options) is then no fall."""
     xp = fast_namespace(roll, pitch, fall_angle)
     return (xp.abs(roll) > fall_angle) | (xp.abs(pitch) > fall_angle)
 

@@ -326,7 +326,10 @@ def step(state: BalanceState, ref, meas, params):
     poses = stack_rows([cob_pos, cob_rpy, rf_pos, rf_rpy, lf_pos, lf_rpy])
 
     # ---- safety (Sec. 4.3.2-4.3.3): a stop holds the last command
-    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2], imu_c[3], params.safety, dt)
+    # the tilt against the commanded CoB roll / pitch: the thesis' absolute |roll|, |pitch| for every plan
+    # without a body lean (all of its gaits), and a planned stair lean is no fall
+    sf, fall, comm, stop = safety_update(state.safety, meas, imu_c[2] - ref.cob_rpy[0], imu_c[3] - ref.cob_rpy[1],
+                                         params.safety, dt)
     poses = xp.where(stop, state.last_poses, poses)
 
     f_des = xp.concatenate([xp.zeros((2, 2), dtype=f_nom.dtype), fz_des[:, None]], axis=1)
