@@ -193,6 +193,12 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     return sp, m
 
 
+def uses_gait_params(params) -> bool:
+    """Host-side: whether concrete ``params`` (a batch too) carry non-zero stair options in ``params.gait``,
+    so a run of them needs ``SimConfig.gait_from_params`` (else the options would be ignored)."""
+    return any(bool(np.any(np.asarray(v) != 0.0)) for v in params.gait)
+
+
 def reference(params, scenario: RolloutInputs, cfg: SimConfig) -> gait.GaitReference:
     """A rollout's gait reference (S_global, ``cfg.n_ticks``): the GPG of ``cfg.gait`` on the scenario's
     plan, with the stair options of ``params.gait`` where ``cfg.gait_from_params`` (pure; vmap it)."""
@@ -513,7 +519,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     model, mx = _model(robot, sole)
     scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
     cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo,
-                    gait_from_params=gait_from_params)
+                    gait_from_params=gait_from_params or uses_gait_params(params_batch))
     if differentiable and servo != "spring":
         # the encoder's rounding and the servo's clips have no useful derivative: gradients stay on the spring
         raise ValueError(f"servo={servo!r}: gradient evaluation needs servo='spring' (the Dynamixel encoder "
@@ -694,9 +700,9 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
         raise ValueError(f"n_ticks={n_ticks}: must be in [1, {plan_ticks}] (the plan's ticks)")
     n_ticks = plan_ticks if n_ticks is None else int(n_ticks)
     gcfg = controller_gait(controller, gait_variant) if gait_config is None else gait_config
-    cfg = SimConfig(controller=controller, gait=gcfg, n_ticks=n_ticks, log=log,
-                    servo=servo, **({} if startup is None else {"startup": float(startup)}))
     params = default_params(controller) if params is None else params
+    cfg = SimConfig(controller=controller, gait=gcfg, n_ticks=n_ticks, log=log, servo=servo,
+                    gait_from_params=uses_gait_params(params), **({} if startup is None else {"startup": float(startup)}))
     leaf0 = jax.tree.leaves(params)[0]
     if np.ndim(leaf0) == np.ndim(jax.tree.leaves(P.default_params("robotis"))[0]):
         P.validate(params)
@@ -775,7 +781,8 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     if np.any((idx < 0) | (idx >= R)):
         raise ValueError(f"rollout indices {idx.tolist()} outside [0, {R})")
     sel = jax.tree.map(lambda x: jnp.asarray(x)[idx], scen)
-    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, log=True, servo=servo)
+    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, log=True, servo=servo,
+                    gait_from_params=uses_gait_params(params))
     leaf = jax.tree.leaves(params)[0]
     pb = broadcast_params(jax.tree.map(lambda x: np.asarray(x)[0] if np.ndim(leaf) > 0 and np.shape(x)[:1] == (1,)
                                        else np.asarray(x), params), len(idx))

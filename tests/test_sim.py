@@ -293,3 +293,14 @@ def test_each_candidate_walks_the_reference_of_its_own_stair_options():
                                            err_msg=f"gait_from_params={flag}, rollout {i}: {f}")
     assert float(static[0].cob_pos[n - 1, 2] - static[1].cob_pos[n - 1, 2]) > 0.02
     assert float(np.max(static[1].cob_rpy[:, 1] - static[0].cob_rpy[:, 1])) > 0.01
+
+
+def test_params_with_stair_options_switch_their_reference_on():
+    """A run of parameters that carry stair options (an export of a stairs_gait_options search, its
+    replay, `jaxwalk simulate --params`) takes them: sim.uses_gait_params decides, host-side."""
+    p = sim.default_params("thesis")
+    assert not sim.uses_gait_params(p) and not sim.uses_gait_params(sim.broadcast_params(p, 3))
+    q = p._replace(gait=p.gait._replace(stair_cob_drop=0.02))
+    assert sim.uses_gait_params(q)
+    b = sim.broadcast_params(p, 3)
+    assert sim.uses_gait_params(b._replace(gait=b.gait._replace(stair_lean=jnp.array([0.0, 0.0, 0.1]))))
