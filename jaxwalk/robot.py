@@ -151,14 +151,31 @@ def load_model(variant: str = "johnny5", terrain=None, sole: str = "rubber"):
     return model
 
 
-def put_model(model):
-    """``mjx.put_model`` of a MuJoCo model on this process's first device. MJX's default,
-    ``jax.devices()[0]``, is process 0's device under ``jax.distributed``: another process could not
-    use a model there."""
+def put_model(model, physics: str = "jax"):
+    """``mjx.put_model`` of a MuJoCo model on this process's first device, with ``impl=physics``
+    (``"jax"`` or ``"warp"``, :class:`jaxwalk.types.Physics`). MJX's default, ``jax.devices()[0]``, is
+    process 0's device under ``jax.distributed``: another process could not use a model there.
+
+    Warp: the solver's iteration caps (3 Newton / 6 line-search iterations, chosen: "The model, in
+    numbers") are hit by design and MuJoCo Warp would print a warning every step, so their two
+    ``warn_overflow`` bits are cleared; the capacity warnings (contacts, constraints) stay on.
+    Randomised fields need no ``batch_sizes``: a field that ``jax.vmap`` batches reaches the Warp
+    kernels with its batch axis through MJX's custom vmap rule (``mujoco/mjx/warp/ffi.py``)."""
     import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
 
-    return mjx.put_model(model, device=jax.local_devices()[0])
+    from jaxwalk.types import Physics, check_physics
+
+    physics = check_physics(physics)
+    mx = mjx.put_model(model, device=jax.local_devices()[0], impl=physics.value)
+    if physics == Physics.WARP:
+        # Warp only: mujoco_warp's OverflowType (imported only where the Warp backend is asked for)
+        from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+
+        o = mx.opt._impl
+        quiet = int(o.warn_overflow) & ~int(OverflowType.ITERATIONS) & ~int(OverflowType.LS_ITERATIONS)
+        mx = mx.replace(opt=mx.opt.replace(_impl=o.replace(warn_overflow=quiet)))
+    return mx
 
 
 def mass_above_ft(model) -> float:

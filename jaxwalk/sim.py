@@ -54,12 +54,26 @@ from jaxwalk.metrics import (
     Outcome,
 )
 from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
-from jaxwalk.types import CONTROLLERS, LEFT_SWING, NOISE_LEVELS, RIGHT_SWING, Controller, Noise
+from jaxwalk.types import (
+    CONTROLLERS,
+    LEFT_SWING,
+    NOISE_LEVELS,
+    RIGHT_SWING,
+    Controller,
+    Noise,
+    Physics,
+    check_physics,
+)
 
 DT = 0.008
 SERVOS = SV.SERVO_MODELS  # "spring" and jaxwalk.servo.VARIANTS
 MAX_STARTUP = 60.0  # s: the SetBalanceParam blend (reality check (e) stretches it to 40 s for a slow CoM shift)
 SOLE_HALF_LENGTH, SOLE_HALF_WIDTH, SOLE_OUTBOARD = T.SOLE_LENGTH / 2, T.SOLE_WIDTH / 2, T.SOLE_LATERAL_OFFSET
+# Warp's contact and constraint buffers (MJX-JAX sizes them from the model: 32 contacts, 152 rows). Per world:
+# the JAX budget + 50 % (assumption: MuJoCo Warp shares naconmax across worlds, and a world over it loses
+# contacts with a printed overflow warning); njmax = 4 pyramid rows per contact + the JAX impl's 24 other rows.
+WARP_CONTACTS_PER_WORLD = 48
+WARP_NJMAX = 4 * WARP_CONTACTS_PER_WORLD + 24
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +96,9 @@ class SimConfig:
     # "dynamixel" = the H54 cascade of jaxwalk.servo per substep, 8 ms command latency, overload shutdown;
     # "dynamixel_mid" / "dynamixel_soft" = the same with the loops x0.7 / x0.5 (jaxwalk.servo.VARIANTS)
     servo: str = SV.DEFAULT_SERVO
+    # MJX physics backend (jaxwalk.types.Physics): "jax" or "warp" (MuJoCo Warp; no gradients). The model
+    # passed with this config must be put with the same impl (jaxwalk.robot.put_model(model, physics))
+    physics: Physics = Physics.JAX
 
     @property
     def startup_ticks(self) -> int:
@@ -95,6 +112,7 @@ class SimConfig:
             raise ValueError(f"n_ticks={self.n_ticks}, n_substeps={self.n_substeps}: both must be >= 1")
         if self.servo not in SERVOS:
             raise ValueError(f"servo={self.servo!r}: expected one of {SERVOS}")
+        object.__setattr__(self, "physics", check_physics(self.physics))
         if not (0.0 <= self.startup <= MAX_STARTUP) or abs(self.startup / DT - round(self.startup / DT)) > 1e-9:
             raise ValueError(f"startup={self.startup} s: must be a multiple of {DT} s in [0, {MAX_STARTUP:g}]")
 
@@ -168,6 +186,64 @@ def _contact_cop(m, d, sole_geoms, sole_pos, sole_mat, side_sign):
     return cop, total, margin
 
 
+def _wrench_cop(d, body, sole_pos, sole_mat, side_sign):
+    """The same three from the contact wrench on the sole body (``cfrc_ext``), for the Warp backend,
+    whose contact list is shared by all worlds of a batch (a world cannot pick its rows cheaply).
+
+    ``cfrc_ext[body]`` = (torque, force) about ``subtree_com[root]``; moved to the sole site and put in
+    the sole frame (z up), the CoP on the sole plane is ``x = -tau_y / f_z``, ``y = tau_x / f_z``. It
+    equals the contact-weighted mean of :func:`_contact_cop` when the contact points lie on the sole
+    plane; it differs by the friction forces' moment arm (contact points ~ half the penetration below)
+    and by contacts inside the margin with ``dist > 0``, which it counts."""
+    w = d._impl.cfrc_ext[body]
+    f = w[3:]
+    tau = w[:3] + jnp.cross(d.subtree_com[1] - sole_pos, f)  # about the sole site (root body 1, the pelvis)
+    fs, ts = sole_mat.T @ f, sole_mat.T @ tau
+    total = jnp.maximum(fs[2], 0.0)
+    fz = jnp.maximum(fs[2], 1e-9)
+    x, y = -ts[1] / fz, ts[0] / fz
+    cop = sole_pos + sole_mat @ jnp.stack([x, y, 0.0 * x])
+    margin = jnp.minimum(SOLE_HALF_LENGTH - jnp.abs(x), SOLE_HALF_WIDTH - jnp.abs(y - side_sign * SOLE_OUTBOARD))
+    return cop, total, margin
+
+
+_WARP_SOURCE = {}  # id(mjx.Model) -> its MjModel: MJX-Warp's make_data needs the MjModel
+
+
+def put_model(model, physics: str = "jax"):
+    """The mjx.Model of ``model`` for ``physics`` (:func:`jaxwalk.robot.put_model`), remembered for
+    :func:`initial_data` (Warp's ``make_data`` takes the MjModel, not the mjx.Model)."""
+    mx = robot.put_model(model, physics)
+    if mx.impl.value == Physics.WARP:
+        _WARP_SOURCE[id(mx)] = (model, mx)  # mx kept alive: its id stays unique
+    return mx
+
+
+_TEMPLATES = {}
+
+
+def initial_data(mx, n_worlds: int = 1):
+    """``mjx.Data`` to start a rollout from (call inside the traced function: large buffers are made
+    there, not embedded as constants). JAX: ``mjx.make_data(mx)``. Warp: ``make_data`` of the MjModel
+    with contact buffers for ``n_worlds`` worlds (``naconmax`` counts all worlds of one Warp call, i.e.
+    one vmapped batch on one device)."""
+    if mx.impl.value != Physics.WARP:
+        return mjx.make_data(mx)
+    if id(mx) not in _WARP_SOURCE:
+        raise ValueError("physics='warp': the model was not made by jaxwalk.sim.put_model(model, 'warp')")
+    k = (id(mx), int(n_worlds))
+    if k not in _TEMPLATES:
+        model = _WARP_SOURCE[id(mx)][0]
+        with jax.ensure_compile_time_eval():  # concrete arrays even when called while tracing
+            d = mjx.make_data(model, impl="warp", naconmax=int(n_worlds) * WARP_CONTACTS_PER_WORLD, njmax=WARP_NJMAX,
+                              device=jax.local_devices()[0])
+            _TEMPLATES[k] = jax.tree.map(np.asarray, d)
+
+    def leaf(x):  # a constant buffer (zeros, -1) is made in the program, the others embedded (small)
+        flat = x.reshape(-1)
+        return jnp.full(x.shape, flat[0], x.dtype) if flat.size and np.all(flat == flat[0]) else jnp.asarray(x)
+
+    return jax.tree.map(leaf, _TEMPLATES[k])
 
 
 def dynamixel_model(m, errors, variant: str = "dynamixel"):
@@ -190,7 +266,7 @@ def dynamixel_model(m, errors, variant: str = "dynamixel"):
     return sp, m
 
 
-def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
+def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx, n_worlds: int = 1):
     """One closed-loop rollout; pure (vmap/jit it). Returns ``(Outcome, Log or None)``.
 
     The first ``cfg.startup`` s (plan time ``[-startup, 0)``) are the robot's start-up: it stands on
@@ -201,7 +277,14 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     Every random draw of a rollout comes from its world record (``scenario.world``: sensor key,
     model errors, terrain error, pushes), so the rollout is replayed exactly from that record;
     ``key`` is accepted for the batched signature and not used.
+
+    ``mx`` must be put with ``cfg.physics`` (:func:`put_model`). ``n_worlds``: rollouts in one vmapped
+    batch (Warp sizes its shared contact buffer by it; :func:`batched_rollout` passes it).
     """
+    if mx.impl.value != cfg.physics:
+        raise ValueError(f"physics={cfg.physics.value!r} but the model was put with impl={mx.impl.value!r}: "
+                         "use jaxwalk.sim.put_model(model, physics)")
+    warp = cfg.physics == Physics.WARP
     world = scenario.world
     m = randomize.apply_world(mx, world)
     dyn = cfg.servo != "spring"
@@ -213,7 +296,7 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
     pelvis = 1
 
     # initial state: the ROBOTIS initial pose on the start stance (keyframe 0), raised by z0
-    d = mjx.make_data(m)
+    d = initial_data(mx, n_worlds)
     qpos0 = jnp.asarray(mx.key_qpos[0]).at[2].add(scenario.z0)
     if scenario.tilt0 is not None:  # rotate the robot about the point between its soles
         r, p_ = scenario.tilt0[0], scenario.tilt0[1]
@@ -293,7 +376,8 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
         code = jnp.where(~finite, FAIL_DIVERGED, jnp.where(fell, FAIL_FALL, jnp.where(
             overload, FAIL_OVERLOAD, FAIL_SAFETY_STOP))).astype(jnp.int32)
         keep = alive & finite  # a diverged state is never taken; a fallen one is taken once, then frozen
-        d_next = jax.tree.map(lambda a, b: jnp.where(keep, a, b), d_new, d)
+        # Data.where: Warp's buffers shared by the batch (contacts) are not per-rollout leaves
+        d_next = d_new.where(~keep, d)
         s_next = jax.tree.map(lambda a, b: jnp.where(alive, a, b), s_state2, s_state)
         c_next = jax.tree.map(lambda a, b: jnp.where(alive, a, b), c_state2, c_state)
         sv_next = jax.tree.map(lambda a, b: jnp.where(keep, a, b), sv2, sv) if dyn else sv
@@ -301,8 +385,12 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx):
 
         # ---- metrics (only while alive)
         sx, sm = d_next.site_xpos, d_next.site_xmat
-        cop_r, fn_r, mr = _contact_cop(m, d_new, ids["r_geoms"], sx[ids["r_sole"]], sm[ids["r_sole"]], -1.0)
-        cop_l, fn_l, ml = _contact_cop(m, d_new, ids["l_geoms"], sx[ids["l_sole"]], sm[ids["l_sole"]], 1.0)
+        if warp:
+            cop_r, fn_r, mr = _wrench_cop(d_new, ids["r_body"], sx[ids["r_sole"]], sm[ids["r_sole"]], -1.0)
+            cop_l, fn_l, ml = _wrench_cop(d_new, ids["l_body"], sx[ids["l_sole"]], sm[ids["l_sole"]], 1.0)
+        else:
+            cop_r, fn_r, mr = _contact_cop(m, d_new, ids["r_geoms"], sx[ids["r_sole"]], sm[ids["r_sole"]], -1.0)
+            cop_l, fn_l, ml = _contact_cop(m, d_new, ids["l_geoms"], sx[ids["l_sole"]], sm[ids["l_sole"]], 1.0)
         in_ssp = (t >= refg_k.ssp_start) & (t < refg_k.ssp_end)
         ssp_r = in_ssp & (refg_k.moving_foot == LEFT_SWING) & (fn_r > 50.0)  # right foot supports
         ssp_l = in_ssp & (refg_k.moving_foot == RIGHT_SWING) & (fn_l > 50.0)
@@ -374,6 +462,9 @@ def _ids():
             _IDS[n] = model.site(n).id
         for side in ("r", "l"):
             _IDS[f"{side}_geoms"] = np.array([model.geom(f"{side}_sole_{k}").id for k in range(4)])
+            bodies = set(model.geom_bodyid[_IDS[f"{side}_geoms"]])
+            assert len(bodies) == 1, bodies  # the sole spheres sit on one body (sole plate or foot)
+            _IDS[f"{side}_body"] = int(bodies.pop())
     return _IDS
 
 
@@ -465,11 +556,12 @@ def _cycled(order, spec, seed, model, n_steps, t_end):
 _MODELS = {}
 
 
-def _model(variant: str, sole: str = "rubber"):
-    if (variant, sole) not in _MODELS:
+def _model(variant: str, sole: str = "rubber", physics: str = "jax"):
+    physics = check_physics(physics)
+    if (variant, sole, physics) not in _MODELS:
         m = robot.load_model(variant, sole=sole)
-        _MODELS[variant, sole] = (m, robot.put_model(m))
-    return _MODELS[variant, sole]
+        _MODELS[variant, sole, physics] = (m, put_model(m, physics))
+    return _MODELS[variant, sole, physics]
 
 
 def rollout_entries(mix) -> list:
@@ -482,7 +574,7 @@ def rollout_entries(mix) -> list:
 
 def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "johnny5", differentiable: bool = False,
              chunk: Optional[int] = None, progress: Optional[Callable[[int, int], None]] = None,
-             servo: Optional[str] = None, sole: str = "rubber"):
+             servo: Optional[str] = None, sole: str = "rubber", physics: str = "jax"):
     """Every candidate on the same rollouts (the tuning evaluator: ``tuning.evaluators.sim_evaluator``).
 
     ``params_batch``: Params with a leading candidate axis P on every leaf; ``scenarios``: the
@@ -497,12 +589,18 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     one shape and reuses one compiled program: the tuning runner sets it to its generation's
     batch, and the held-out comparison (more candidates and rollouts) then costs no second
     compilation (~100 s on a GPU). ``None``: one call of P*R. ``progress(done, total)``: called
-    after each device call with the rollouts done so far (of P*R).
+    after each device call with the rollouts done so far (of P*R). ``physics``: the MJX backend
+    (:attr:`SimConfig.physics`); gradients need ``"jax"``.
     """
     servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
-    model, mx = _model(robot, sole)
+    physics = check_physics(physics)
+    if differentiable and physics != Physics.JAX:
+        raise ValueError(f"physics={physics.value!r}: gradient evaluation needs physics='jax' (MJX-Warp has no "
+                         "derivatives, mujoco doc/mjx.rst)")
+    model, mx = _model(robot, sole, physics)
     scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
-    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo)
+    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo,
+                    physics=physics)
     if differentiable and servo != "spring":
         # the encoder's rounding and the servo's clips have no useful derivative: gradients stay on the spring
         raise ValueError(f"servo={servo!r}: gradient evaluation needs servo='spring' (the Dynamixel encoder "
@@ -540,6 +638,8 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
     mean CoB tracking error squared [m^2] + pelvis tilt squared [rad^2] (smooth surrogate of
     push recovery). Gradients flow through MJX physics (``jax.grad``)."""
     # gains on at t = 0 (updating_duration 0): a window after the 2 s stand would only see the stand
+    if cfg.physics != Physics.JAX:
+        raise ValueError(f"physics={cfg.physics.value!r}: gradients need physics='jax' (MJX-Warp has no derivatives)")
     cfg_s = dataclasses.replace(cfg, n_ticks=min(cfg.n_ticks, int(round(horizon_s / DT))), startup=0.0)
     R = int(scen.z0.shape[0])
     p = broadcast_params(params, R)
@@ -636,7 +736,10 @@ def batched_rollout(cfg: SimConfig, mx):
     """
     k = (cfg, id(mx))
     if k not in _COMPILED:
-        one = jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx))
+        def one(p, s, key):  # the batch (this device's slice under shard_map) sizes Warp's contact buffer
+            n = int(key.shape[0])
+            return jax.vmap(lambda p, s, key: rollout(p, s, key, cfg, mx, n))(p, s, key)
+
         _COMPILED[k] = (one, jax.jit(one), {})
     one, plain, per_device = _COMPILED[k]
 
@@ -661,7 +764,7 @@ def broadcast_params(params, n: int):
 
 def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0, params=None,
              gait_variant=None, log=False, model=None, chunk=None, progress=None, n_ticks=None, startup=None,
-             servo=SV.DEFAULT_SERVO, sole="rubber", gait_config=None):
+             servo=SV.DEFAULT_SERVO, sole="rubber", gait_config=None, physics="jax"):
     """Run ``batch`` rollouts; returns ``(Outcome as NumPy, Log or None, info dict)``.
 
     ``params``: a :class:`jaxwalk.params.Params` (broadcast to the batch) or one with a leading
@@ -673,18 +776,19 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
     RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`). ``gait_config``: a
     :class:`jaxwalk.gait.GaitConfig` instead of the controller's (``gait_variant``), e.g. with the stair
-    options of a tuned gait.
+    options of a tuned gait. ``physics``: ``"jax"`` or ``"warp"`` (:attr:`SimConfig.physics`).
     """
     if gait_config is not None and gait_variant is not None:
         raise ValueError("give gait_variant or gait_config, not both")
-    model, mx = _model("johnny5", sole) if model is None else (model, robot.put_model(model))
+    physics = check_physics(physics)
+    model, mx = _model("johnny5", sole, physics) if model is None else (model, put_model(model, physics))
     scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
         raise ValueError(f"n_ticks={n_ticks}: must be in [1, {plan_ticks}] (the plan's ticks)")
     n_ticks = plan_ticks if n_ticks is None else int(n_ticks)
     gcfg = controller_gait(controller, gait_variant) if gait_config is None else gait_config
-    cfg = SimConfig(controller=controller, gait=gcfg, n_ticks=n_ticks, log=log,
-                    servo=servo, **({} if startup is None else {"startup": float(startup)}))
+    cfg = SimConfig(controller=controller, gait=gcfg, n_ticks=n_ticks, log=log, servo=servo, physics=physics,
+                    **({} if startup is None else {"startup": float(startup)}))
     params = default_params(controller) if params is None else params
     leaf0 = jax.tree.leaves(params)[0]
     if np.ndim(leaf0) == np.ndim(jax.tree.leaves(P.default_params("robotis"))[0]):
@@ -713,6 +817,7 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     outcome = jax.tree.map(cat, *outs)
     lg = jax.tree.map(cat, *logs) if log else None
     info = dict(n_ticks=n_ticks, sim_seconds=n_ticks * DT + cfg.startup, startup=cfg.startup, servo=cfg.servo,
+                physics=cfg.physics.value,
                 sole=robot.sole_of(model),
                 wall_seconds=wall, names=names,
                 devices=[str(d) for d in jax.devices()], controller=controller, noise=noise, cfg=cfg,
@@ -741,11 +846,13 @@ def summary(outcome: Outcome, info: dict, scenario: str, batch: int) -> dict:
         "sim_seconds": float(info["sim_seconds"]), "wall_seconds": float(info["wall_seconds"]),
         "devices": info["devices"], "servo": info.get("servo", "spring"), "sole": info.get("sole", "rigid"),
         "overload_rate": float(np.mean(np.asarray(o.failure) == FAIL_OVERLOAD)),
+        "physics": info.get("physics", "jax"),
     }
 
 
 def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controller: str, robot: str = "johnny5",
-                    return_outcome: bool = False, progress=None, servo: str = SV.DEFAULT_SERVO, sole: str = "rubber"):
+                    return_outcome: bool = False, progress=None, servo: str = SV.DEFAULT_SERVO, sole: str = "rubber",
+                    physics: str = "jax"):
     """Rerun chosen rollouts of an :func:`evaluate` batch with the log on and write a rerun file.
 
     ``rollouts``: {label: rollout index r} into the (scenario-major) batch that
@@ -756,7 +863,7 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
     each rollout written.
     """
-    model, mx = _model(robot, sole)
+    model, mx = _model(robot, sole, physics)
     scen, n_ticks, names = build_rollouts(rollout_entries(scenarios), key, model)
     labels = list(rollouts)
     idx = np.array([int(rollouts[k]) for k in labels])
@@ -764,7 +871,8 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     if np.any((idx < 0) | (idx >= R)):
         raise ValueError(f"rollout indices {idx.tolist()} outside [0, {R})")
     sel = jax.tree.map(lambda x: jnp.asarray(x)[idx], scen)
-    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, log=True, servo=servo)
+    cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, log=True, servo=servo,
+                    physics=physics)
     leaf = jax.tree.leaves(params)[0]
     pb = broadcast_params(jax.tree.map(lambda x: np.asarray(x)[0] if np.ndim(leaf) > 0 and np.shape(x)[:1] == (1,)
                                        else np.asarray(x), params), len(idx))

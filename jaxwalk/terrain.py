@@ -333,7 +333,9 @@ def terrain_fields(model, terrain: Terrain) -> dict:
         geom_size=model.geom_size.at[ids].set(size.astype(dt)),
         geom_quat=model.geom_quat.at[ids].set(quat.astype(dt)),
         geom_rbound=model.geom_rbound.at[ids].set(xp.linalg.norm(size, axis=-1).astype(dt)),
-        geom_aabb=model.geom_aabb.at[ids].set(xp.concatenate([xp.zeros_like(size), size], -1).astype(dt)),
+        # (centre, half-size): (ngeom, 6) in MJX-JAX, (ngeom, 2, 3) in MJX-Warp
+        geom_aabb=model.geom_aabb.at[ids].set(xp.concatenate([xp.zeros_like(size), size], -1).reshape(
+            (-1,) + model.geom_aabb.shape[1:]).astype(dt)),
     )
 
 

@@ -81,6 +81,14 @@ class Noise(enum.StrEnum):
     THESIS = "thesis"  # the thesis' magnitudes (:func:`jaxwalk.randomize.default_spec`)
 
 
+class Physics(enum.StrEnum):
+    """MJX physics backend (``SimConfig.physics``, ``physics`` in a job, ``--physics``): ``mjx.put_model`` /
+    ``make_data`` / ``step`` with this ``impl``. The controller, sensors and metrics stay JAX either way."""
+
+    JAX = "jax"  # MJX's JAX implementation (differentiable; the default)
+    WARP = "warp"  # MuJoCo Warp through MJX (warp-lang; no gradients: mujoco doc/mjx.rst)
+
+
 class GaitVariant(enum.StrEnum):
     """Gait pattern generator (``GaitConfig.variant``): the defaults of the options below."""
 
@@ -125,6 +133,14 @@ class RobotFrame(enum.StrEnum):
 
 CONTROLLERS = tuple(c.value for c in Controller)  # ("robotis", "thesis", "open_loop"): choices, messages
 NOISE_LEVELS = tuple(n.value for n in Noise)  # ("none", "thesis")
+PHYSICS = tuple(p.value for p in Physics)  # ("jax", "warp")
+
+
+def check_physics(physics) -> Physics:
+    """``physics`` as a :class:`Physics`; a ``ValueError`` of one line naming it and the choices otherwise."""
+    if physics not in PHYSICS:
+        raise ValueError(f"physics={physics!r}: expected one of {', '.join(PHYSICS)}")
+    return Physics(physics)
 
 
 class GaitReference(NamedTuple):
