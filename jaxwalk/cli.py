@@ -27,7 +27,7 @@ from jaxwalk import params as P
 from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk.distributed import DistributedError
-from jaxwalk.types import CONTROLLERS, NOISE_LEVELS, GaitVariant
+from jaxwalk.types import CONTROLLERS, NOISE_LEVELS, PHYSICS, GaitVariant
 from tuning.job import JobError
 from tuning.runner import ResumeError, main_tune, render_replay, run_params
 
@@ -203,6 +203,8 @@ def _cmd_simulate(args) -> int:
     if args.scenario not in SC.SCENARIOS:  # every check before anything heavy
         raise UserError(f"unknown scenario {args.scenario!r}; expected one of {', '.join(SC.SCENARIOS)} "
                         "(jaxwalk scenarios)")
+    if args.physics not in PHYSICS:
+        raise UserError(f"--physics {args.physics!r}: expected one of {', '.join(PHYSICS)}")
     if args.batch < 1:
         raise UserError(f"--batch {args.batch}: must be >= 1")
     if args.chunk is not None and args.chunk < 1:
@@ -225,12 +227,12 @@ def _cmd_simulate(args) -> int:
         print(f"  simulated {done}/{total} rollouts", flush=True)
 
     print(f"simulate {args.scenario}: controller {args.controller}, noise {args.noise}, batch {args.batch}, "
-          f"seed {args.seed}, servo {args.servo}, sole {args.sole}", flush=True)
+          f"seed {args.seed}, servo {args.servo}, sole {args.sole}, physics {args.physics}", flush=True)
     t0 = time.perf_counter()
     outcome, log, info = sim.simulate(args.scenario, controller=args.controller, noise=args.noise, batch=args.batch,
                                       seed=args.seed, params=params, gait_variant=args.gait, log=bool(args.rrd),
                                       chunk=args.chunk, progress=progress, servo=args.servo,
-                                      sole=args.sole)
+                                      sole=args.sole, physics=args.physics)
     wall = time.perf_counter() - t0
     rec = sim.summary(outcome, info, args.scenario, args.batch)
     rec["wall_seconds"], rec["wall_scope"] = wall, WALL_SCOPE
@@ -400,6 +402,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
     p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")
+    p.add_argument("--physics", default="jax", metavar="|".join(PHYSICS),
+                   help="MJX physics backend: jax (default) or warp (MuJoCo Warp, needs warp-lang)")
     p.add_argument("--gait", default=None, choices=[v.value for v in GaitVariant],
                    help="GPG variant (default: robotis for the robotis controller, thesis otherwise)")
     p.add_argument("--batch", type=int, default=1)
@@ -430,6 +434,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(a finished run: says so and re-does nothing)")
     p.add_argument("--redo-heldout", action="store_true",
                    help="with --resume on a finished run: redo the held-out comparison, export and replay")
+    p.add_argument("--physics", default=None, metavar="|".join(PHYSICS),
+                   help="MJX physics backend, overriding the job's physics (jax | warp; gradient jobs need jax)")
     p.add_argument("--evaluator", default="sim", choices=("sim", "analytic"),
                    help="sim: closed-loop MJX (jaxwalk.sim.evaluate); analytic: cheap stand-in to debug a job")
     p.add_argument("--progress", default="auto", choices=("auto", "rich", "plain", "none"))

@@ -53,7 +53,7 @@ from jaxwalk.metrics import (
     TIP_MARGIN,
     Outcome,
 )
-from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_roll_pitch
+from jaxwalk.rotation import quat_mul, quat_rotate, quat_to_mat, quat_to_roll_pitch
 from jaxwalk.types import (
     CONTROLLERS,
     LEFT_SWING,
@@ -246,6 +246,18 @@ def initial_data(mx, n_worlds: int = 1):
     return jax.tree.map(leaf, _TEMPLATES[k])
 
 
+def _static_geom_poses(m, d):
+    """``d`` with the poses of the world body's geoms (floor, terrain boxes) from the model ``m``.
+
+    MuJoCo Warp treats geoms on the world body as static: their ``geom_xpos`` / ``geom_xmat`` are computed
+    once, in ``make_data``, and never again (``mujoco_warp/_src/smooth.py`` kinematics), so terrain boxes
+    moved in ``geom_pos`` / ``geom_quat`` (the worlds' terrain and its errors) would stay where the MJCF has
+    them. The world body sits at the origin: the pose is the model's own."""
+    ids = np.flatnonzero(np.asarray(m.geom_bodyid) == 0)  # static: the layout
+    return d.replace(geom_xpos=d.geom_xpos.at[ids].set(m.geom_pos[ids]),
+                     geom_xmat=d.geom_xmat.at[ids].set(jax.vmap(quat_to_mat)(m.geom_quat[ids])))
+
+
 def dynamixel_model(m, errors, variant: str = "dynamixel"):
     """``(ServoParams, model)`` for ``servo = "dynamixel"``: the leg actuators become torque motors
     (gain 1, no bias, control and force ranges = the servo's torque limit) that
@@ -297,6 +309,8 @@ def rollout(params, scenario: RolloutInputs, key, cfg: SimConfig, mx, n_worlds: 
 
     # initial state: the ROBOTIS initial pose on the start stance (keyframe 0), raised by z0
     d = initial_data(mx, n_worlds)
+    if warp:
+        d = _static_geom_poses(m, d)
     qpos0 = jnp.asarray(mx.key_qpos[0]).at[2].add(scenario.z0)
     if scenario.tilt0 is not None:  # rotate the robot about the point between its soles
         r, p_ = scenario.tilt0[0], scenario.tilt0[1]

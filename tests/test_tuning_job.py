@@ -132,3 +132,24 @@ def test_search_bounds_past_the_export_range_need_an_explicit_key():
     with pytest.raises(J.JobError, match=r"upper = 0\.3 is outside the export range \[0\.0, 0\.09\] \[m/m\] of thesis\.zmp_p"):
         J.loads(BASE.replace('path = "balance.foot_roll_gyro_p_gain"', 'path = "thesis.zmp_p"').replace(
             "upper = 1.0", "upper = 0.3"))
+
+
+def test_physics_backend_setting():
+    """``physics`` (issue 20): jax by default and out of the fingerprint (older runs resume), warp accepted and
+    fingerprinted, an unknown name refused with the value and the choices, gradients refused on Warp."""
+    job = J.loads(BASE)
+    assert job.physics == "jax" and "physics" not in job.to_dict()
+    warp = J.loads('physics = "warp"\n' + BASE)
+    assert warp.physics == "warp" and warp.fingerprint() != job.fingerprint()
+    assert J.with_physics(job, "warp").fingerprint() == warp.fingerprint()
+    with pytest.raises(J.JobError, match=r"physics = 'bullet' is not allowed; expected one of \['jax', 'warp'\]"):
+        J.loads('physics = "bullet"\n' + BASE)
+    grad = BASE.replace("[objective]", '[optimizer]\nkind = "gradient"\n[objective]')
+    assert J.loads(grad).physics == "jax"
+    with pytest.raises(J.JobError, match=r"physics = 'warp' with optimizer\.kind = 'gradient': gradients need physics = 'jax'"):
+        J.loads('physics = "warp"\n' + grad)
+    for bad, msg in (("bullet", r"^--physics 'bullet': expected one of jax, warp$"),
+                     ("warp", r"^--physics warp with optimizer\.kind = 'gradient'")):
+        with pytest.raises(J.JobError, match=msg) as e:
+            J.with_physics(J.loads(grad), bad)
+        assert "\n" not in str(e.value)

@@ -57,7 +57,8 @@ def sim_evaluator(job: Job) -> Callable:
     chunk = job.generation_batch  # the held-out comparison runs in calls of this size and reuses its program
 
     # only what differs from jaxwalk.sim's defaults (evaluators written before the keys existed keep working)
-    sv = {k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber")) if v != d}
+    sv = {k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber"),
+                               ("physics", getattr(job, "physics", "jax"), "jax")) if v != d}
 
     def evaluate(params, scenarios, key, differentiable: bool = False, progress=None):
         if differentiable:

@@ -26,7 +26,7 @@ from jaxwalk import metrics as M
 from jaxwalk import params as JP
 from jaxwalk.limits import export_range
 from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
-from jaxwalk.types import Controller
+from jaxwalk.types import PHYSICS, Controller
 from tuning import scenarios as MIX
 
 CONTROLLERS = (Controller.ROBOTIS.value, Controller.THESIS.value)  # the controllers a job tunes
@@ -126,6 +126,7 @@ class Job:
     robot: str = "johnny5"
     servo: str = DEFAULT_SERVO  # leg servo model (jaxwalk.sim.SimConfig.servo; gradient jobs: "spring")
     sole: str = "rubber"  # foot sole model (jaxwalk.robot.load_model)
+    physics: str = "jax"  # MJX backend (jaxwalk.sim.SimConfig.physics; gradient jobs: "jax")
     seed: int = 0
     dtype: str = "float32"
     description: str = ""
@@ -141,6 +142,8 @@ class Job:
             del d["servo"]
         if d["sole"] == "rigid":  # the sole older jobs ran on: their fingerprints stay valid, and a job that
             del d["sole"]         # now runs on the rubber sole does not resume their checkpoints
+        if d["physics"] == "jax":  # the default: older jobs' fingerprints stay valid; a warp run resumes only warp
+            del d["physics"]
         return d
 
     @property
@@ -166,6 +169,7 @@ preset = "robotis" | "ppc" | "thor_mang" | "thesis_start" | "zero"   # source of
 robot = "johnny5" | "nominal"      # MJCF variant (default johnny5)
 servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo (default dynamixel_mid; gradient jobs spring)
 sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
+physics = "jax" | "warp"           # MJX backend (default jax; warp = MuJoCo Warp, no gradients; jaxwalk tune --physics)
 seed = int >= 0                    # every generation's key = fold_in(fold_in(key(seed), 0), generation)
 dtype = "float32" | "float64"      # dtype of the Params handed to the evaluator
 
@@ -455,7 +459,7 @@ def _heldout(r: _Reader, t: dict) -> HeldOut:
     return HeldOut(rollouts, seed, tuple(bl))
 
 
-TOP_KEYS = ("name", "description", "controller", "preset", "robot", "servo", "sole", "seed", "dtype", "search", "scenarios",
+TOP_KEYS = ("name", "description", "controller", "preset", "robot", "servo", "sole", "physics", "seed", "dtype", "search", "scenarios",
             "objective", "constraints", "optimizer", "heldout")
 
 
@@ -472,6 +476,7 @@ def job_from_dict(d: dict) -> Job:
     robot = r.get(d, "robot", "", str, "johnny5", choices=ROBOTS)
     servo = r.get(d, "servo", "", str, None, choices=SERVO_MODELS)  # None: the default, set below
     sole = r.get(d, "sole", "", str, "rubber", choices=("rubber", "rigid"))
+    physics = r.get(d, "physics", "", str, "jax", choices=PHYSICS)
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
     search = _search(r, r.array_of_tables(d, "search", "search", required=True), preset)
@@ -486,11 +491,34 @@ def job_from_dict(d: dict) -> Job:
     if servo != "spring" and optimizer.kind == "gradient":
         r.err(f"servo = {servo!r} with optimizer.kind = 'gradient': gradients need servo = 'spring' (the Dynamixel "
               "encoder quantisation has zero derivative)")
+    if physics_error(physics, optimizer.kind):
+        r.err(physics_error(physics, optimizer.kind))
     if r.errors:
         raise JobError("invalid tuning job:\n  " + "\n  ".join(r.errors))
     return Job(name=name, controller=controller, preset=preset, search=search, scenarios=scen,
                objective=objective, constraints=constraints, optimizer=optimizer, heldout=heldout,
-               robot=robot, servo=servo, sole=sole, seed=seed, dtype=dtype, description=description)
+               robot=robot, servo=servo, sole=sole, physics=physics or "jax", seed=seed, dtype=dtype,
+               description=description)
+
+
+def physics_error(physics, optimizer_kind: str):
+    """One line if ``physics`` cannot run a job with ``optimizer_kind``, else None (an unknown name is
+    the reader's choices error; None passes here)."""
+    if physics == "warp" and optimizer_kind == "gradient":
+        return ("physics = 'warp' with optimizer.kind = 'gradient': gradients need physics = 'jax' (MJX-Warp has "
+                "no derivatives, mujoco doc/mjx.rst)")
+    return None
+
+
+def with_physics(job: Job, physics: str) -> Job:
+    """``job`` on another MJX backend (``jaxwalk tune --physics``); :class:`JobError` of one line for an
+    unknown name or a gradient job on Warp."""
+    if physics not in PHYSICS:
+        raise JobError(f"--physics {physics!r}: expected one of {', '.join(PHYSICS)}")
+    err = physics_error(physics, job.optimizer.kind)
+    if err:
+        raise JobError(err.replace("physics = 'warp'", "--physics warp", 1))
+    return dataclasses.replace(job, physics=physics)
 
 
 def loads(text: str) -> Job:

@@ -59,7 +59,7 @@ from tuning import evaluators as EV
 from tuning import objective as OBJ
 from tuning import optimizers as OPT
 from tuning import scenarios as MIX
-from tuning.job import Job, JobError, load, parse_path
+from tuning.job import Job, JobError, load, parse_path, with_physics
 from tuning.space import Dim, SearchSpace
 
 CHECKPOINT_FORMAT = 2  # 2: evosax optimizer states (format 1 held the hand-written CMA-ES / OpenAI-ES states)
@@ -357,7 +357,7 @@ def export_best(job: Job, params: JP.Params, space: SearchSpace, out_dir: Path, 
 
 
 def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: str, servo: str = "spring",
-                    sole: str = "rigid") -> dict:
+                    sole: str = "rigid", physics: str = "jax") -> dict:
     """What a replay needs: the picked held-out rollouts, the worlds' key, the mix (described)."""
     req = {"rollouts": {k: v["rollout"] for k, v in picks.items()}, "picks": picks,
            "key": np.asarray(key).tolist(), "scenarios": scenarios, "controller": controller, "robot": robot}
@@ -365,6 +365,8 @@ def _replay_request(picks: dict, key, scenarios: list, controller: str, robot: s
         req["servo"] = servo
     if sole != "rigid":
         req["sole"] = sole
+    if physics != "jax":
+        req["physics"] = physics
     return req
 
 
@@ -402,7 +404,8 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: MIX.ScenarioSet, key
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    request = _replay_request(picks, key, MIX.describe(scenarios), job.controller, job.robot, job.servo, job.sole)
+    request = _replay_request(picks, key, MIX.describe(scenarios), job.controller, job.robot, job.servo, job.sole,
+                              job.physics)
     if defer is not None:
         atomic_write_text(out_dir / "replay_request.json", json.dumps(request, indent=2))
         return {"method": f"deferred: {defer}; `jaxwalk replay {out_dir.parent}` re-simulates the picks and writes "
@@ -420,7 +423,8 @@ def replay_rollouts(job: Job, params: JP.Params, scenarios: MIX.ScenarioSet, key
                 f"({', '.join(request['rollouts'])}) with the log on")
             kw = {"progress": lambda k, n, lab: say(f"replay: rendered {k}/{n} ({lab})")} \
                 if _accepts(fn, "progress") else {}
-            kw.update({k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber")) if v != d})
+            kw.update({k: v for k, v, d in (("servo", job.servo, DEFAULT_SERVO), ("sole", job.sole, "rubber"),
+                                            ("physics", job.physics, "jax")) if v != d})
             res = fn(params, scenarios, key, request["rollouts"], out_dir, controller=job.controller, robot=job.robot,
                      **kw)
             return {"method": f"{module}.record_rollouts", "result": str(res)}
@@ -972,7 +976,7 @@ def render_replay(run_dir) -> dict:
         rep, jd = json.loads((run_dir / "report.json").read_text()), json.loads((run_dir / "job.json").read_text())
         req = _replay_request(rep["replay"]["picks"], generation_key(rep["heldout"]["seed"], 0, HELDOUT_STREAM),
                               rep["heldout"]["scenarios"], rep["controller"], jd["robot"], jd.get("servo", "spring"),
-                              jd.get("sole", "rigid"))
+                              jd.get("sole", "rigid"), jd.get("physics", "jax"))
     else:
         raise ResumeError(f"{req_path} does not exist and {run_dir} holds no report.json + job.json: nothing to "
                           "render (was the run finished?)")
@@ -989,7 +993,8 @@ def render_replay(run_dir) -> dict:
     kw = {"progress": lambda k, n, lab: print(f"replay: rendered {k}/{n} ({lab})", flush=True)} \
         if _accepts(sim.record_rollouts, "progress") else {}
     # requests name their servo unless it was the spring, and their sole unless it was the rigid one (older runs)
-    sv = (("servo", req.get("servo", "spring"), DEFAULT_SERVO), ("sole", req.get("sole", "rigid"), "rubber"))
+    sv = (("servo", req.get("servo", "spring"), DEFAULT_SERVO), ("sole", req.get("sole", "rigid"), "rubber"),
+          ("physics", req.get("physics", "jax"), "jax"))
     kw.update({k: v for k, v, d in sv if v != d})
     path, out = sim.record_rollouts(params, MIX.ScenarioSet(entries), key, req["rollouts"], run_dir / "replay",
                                     controller=req["controller"], robot=req["robot"], return_outcome=True, **kw)
@@ -1029,6 +1034,8 @@ def main_tune(args) -> int:
         return 2
     try:
         job = load(args.job)
+        if getattr(args, "physics", None) is not None:  # --physics overrides the job's (one-line error if unknown)
+            job = with_physics(job, args.physics)
         space = SearchSpace.from_job(job)
         evaluator = EV.make(args.evaluator, job, space)
         run(job, args.out, evaluator=evaluator, resume=args.resume, progress=args.progress, max_wall=max_wall,
