@@ -26,17 +26,18 @@ from jaxwalk.bench import mjx_throughput, physics_model
 
 
 def closed_loop(batch: int, seconds: float, controller: str, scenario: str = "default_gait", servo: str = "spring",
-                sole: str = "rubber"):
+                sole: str = "rubber", physics: str = "jax"):
     import jax
 
     from jaxwalk import robot, sim
 
     t_setup = time.perf_counter()
     model = robot.load_model("johnny5", sole=sole)
-    mx = robot.put_model(model)
+    mx = sim.put_model(model, physics)
     scen, n_ticks, _ = sim.make_scenarios(scenario, "thesis", batch, 0, model)
     n_ticks = min(n_ticks, int(round(seconds / sim.DT)))
-    cfg = sim.SimConfig(controller=controller, gait=sim.controller_gait(controller), n_ticks=n_ticks, servo=servo)
+    cfg = sim.SimConfig(controller=controller, gait=sim.controller_gait(controller), n_ticks=n_ticks, servo=servo,
+                        physics=physics)
     params = sim.broadcast_params(sim.default_params(controller), batch)
     keys = jax.random.split(jax.random.PRNGKey(1), batch)
     fn = sim.batched_rollout(cfg, mx)

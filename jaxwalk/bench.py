@@ -33,15 +33,23 @@ def physics_model(terrain: bool = True, pair_limit: bool = True) -> mujoco.MjMod
     return mujoco.MjModel.from_xml_string(xml)
 
 
-def mjx_throughput(model: mujoco.MjModel, batch: int, steps: int, precision: Optional[str] = None) -> dict:
+def mjx_throughput(model: mujoco.MjModel, batch: int, steps: int, precision: Optional[str] = None,
+                   physics: str = "jax") -> dict:
     """MJX steps/s of ``batch`` worlds over ``steps`` steps (the second call of the compiled scan),
-    the compile time, and the share of worlds still standing. ``precision``: ``jax_default_matmul_precision``."""
+    the compile time, and the share of worlds still standing. ``precision``: ``jax_default_matmul_precision``.
+    ``physics``: ``"jax"`` or ``"warp"`` (MuJoCo Warp; contact buffers as in :mod:`jaxwalk.sim`)."""
     ctx = jax.default_matmul_precision(precision) if precision else contextlib.nullcontext()
     with ctx:
-        mx = mjx.put_model(model)
+        mx = robot.put_model(model, physics) if physics != "jax" else mjx.put_model(model)
         data = mujoco.MjData(model)
         mujoco.mj_resetDataKeyframe(model, data, 0)
-        d0 = mjx.put_data(model, data)
+        mujoco.mj_forward(model, data)  # Warp keeps the world geoms' poses of the data it is given
+        if physics == "jax":
+            d0 = mjx.put_data(model, data)
+        else:
+            from jaxwalk.sim import WARP_CONTACTS_PER_WORLD, WARP_NJMAX  # Warp only: the simulator's buffer sizes
+
+            d0 = mjx.put_data(model, data, impl=physics, naconmax=batch * WARP_CONTACTS_PER_WORLD, njmax=WARP_NJMAX)
         key = jax.random.PRNGKey(0)
         ctrl = d0.ctrl + 0.01 * jax.random.normal(key, (batch, model.nu))
         db = jax.vmap(lambda c: d0.replace(ctrl=c))(ctrl)

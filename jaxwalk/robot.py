@@ -37,7 +37,7 @@ from jaxwalk.kinematics import (  # noqa: F401  (re-exported public API)
     rpy_to_matrix,
     within_limits,
 )
-from jaxwalk.types import Measurements
+from jaxwalk.types import Measurements, Physics, check_physics
 from jaxwalk.xp import namespace
 
 VARIANTS = ("nominal", "johnny5")
@@ -163,8 +163,6 @@ def put_model(model, physics: str = "jax"):
     kernels with its batch axis through MJX's custom vmap rule (``mujoco/mjx/warp/ffi.py``)."""
     import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
-
-    from jaxwalk.types import Physics, check_physics
 
     physics = check_physics(physics)
     mx = mjx.put_model(model, device=jax.local_devices()[0], impl=physics.value)
