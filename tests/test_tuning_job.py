@@ -165,3 +165,24 @@ def test_a_search_over_the_stair_options_gives_each_candidate_its_own_reference(
     EV.sim_evaluator(job)(batch, job.scenarios, None)
     EV.sim_evaluator(J.loads(BASE))(batch, job.scenarios, None)
     assert seen[0].get("gait_from_params") is True and "gait_from_params" not in seen[1]
+
+
+def test_physics_backend_setting():
+    """``physics`` (issue 20): jax by default and out of the fingerprint (older runs resume), warp accepted and
+    fingerprinted, an unknown name refused with the value and the choices, gradients refused on Warp."""
+    job = J.loads(BASE)
+    assert job.physics == "jax" and "physics" not in job.to_dict()
+    warp = J.loads('physics = "warp"\n' + BASE)
+    assert warp.physics == "warp" and warp.fingerprint() != job.fingerprint()
+    assert J.with_physics(job, "warp").fingerprint() == warp.fingerprint()
+    with pytest.raises(J.JobError, match=r"physics = 'bullet' is not allowed; expected one of \['jax', 'warp'\]"):
+        J.loads('physics = "bullet"\n' + BASE)
+    grad = BASE.replace("[objective]", '[optimizer]\nkind = "gradient"\n[objective]')
+    assert J.loads(grad).physics == "jax"
+    with pytest.raises(J.JobError, match=r"physics = 'warp' with optimizer\.kind = 'gradient': gradients need physics = 'jax'"):
+        J.loads('physics = "warp"\n' + grad)
+    for bad, msg in (("bullet", r"^--physics 'bullet': expected one of jax, warp$"),
+                     ("warp", r"^--physics warp with optimizer\.kind = 'gradient'")):
+        with pytest.raises(J.JobError, match=msg) as e:
+            J.with_physics(J.loads(grad), bad)
+        assert "\n" not in str(e.value)
