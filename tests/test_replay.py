@@ -260,10 +260,13 @@ def test_bad_input(synthetic, tmp_path):
 
 
 def test_real_rollout(tmp_path):
-    """A real 0.5 s closed-loop rollout (ROBOTIS controller, standing) through write_simulation."""
+    """A real 2 s closed-loop rollout (ROBOTIS controller, standing) through write_simulation."""
     from jaxwalk import sim
 
-    out, log, info = sim.simulate("stand", controller="robotis", batch=1, log=True, n_ticks=63)
+    # 250 ticks (2 s; it was 63): the rollout of tests/test_sim.py::test_still_stand_tracks_the_cob_the_robot_commands
+    # (same scenario, controller, noise, start-up, log and batch), so both run one compiled program (the jit cache
+    # of the process) instead of compiling two that differ only in n_ticks; every check below holds per tick
+    out, log, info = sim.simulate("stand", controller="robotis", noise="none", batch=1, log=True, n_ticks=250)
     path = replay.write_simulation(tmp_path / "stand.rrd", out, log, info)
     data = replay.read_rrd(path)
     t, fz = replay.scalar_series(data, "/best_rollout_0/ft/right/fz/meas")  # a batch of one: its best
@@ -277,7 +280,7 @@ def test_real_rollout(tmp_path):
     _, cop = data["/best_rollout_0/world/zmp/cop"]["Points3D:positions"]
     _, poly = data["/best_rollout_0/world/support_polygon"]["LineStrips3D:strips"]
     cop = np.array(cop).reshape(-1, 3)
-    assert len(cop) == len(poly) == 63
+    assert len(cop) == len(poly) == 250
     for c, p in zip(cop, poly):
         p = np.asarray(p[0])
         assert p[:, 0].min() - 1e-3 <= c[0] <= p[:, 0].max() + 1e-3

@@ -73,6 +73,7 @@ def test_still_stand_tracks_the_cob_the_robot_commands():
     """robotis at the OPC YAML, no faults, standing: the CoB sits where the robot commands it (plan CoM +
     cob_x_offset_m, blended in over the 2 s start-up), so the tracking error is the servos' few mm, not the
     15 mm of a manual offset counted as error (or counted twice)."""
+    # the same call as tests/test_replay.py::test_real_rollout: one compiled program for both (keep them equal)
     out, log, info = sim.simulate("stand", controller="robotis", noise="none", batch=1, log=True, n_ticks=250)
     assert info["startup"] == 2.0 and bool(out.success[0])
     assert float(out.duration[0]) == pytest.approx(250 * sim.DT, abs=1e-4)  # plan time; the start-up not counted
