@@ -20,6 +20,7 @@ name = "tiny"
 controller = "robotis"
 preset = "robotis"
 seed = {seed}
+{servo}
 [[search]]
 path = "balance.foot_roll_gyro_p_gain"
 lower = 0.0
@@ -34,7 +35,10 @@ scale = "log"
 name = "stand"
 rollouts = 2
 [[scenarios]]
-name = "default_gait"
+# short_walk, not default_gait: the replay of the held-out picks after each run with a report
+# (jaxwalk.sim.record_rollouts: 3 logged rollouts of the mix's longest plan) simulates 756 ticks, not 1656;
+# the analytic evaluator sees only the scenario's index and count
+name = "short_walk"
 rollouts = 3
 weight = 2.0
 noise = "thesis"
@@ -59,14 +63,17 @@ seed = 99
 """
 
 
-def make_job(seed=0, kind="cmaes", gens=3, pop=6, sigma=0.3, lr=0.05, boundary="reflect", init=""):
+def make_job(seed=0, kind="cmaes", gens=3, pop=6, sigma=0.3, lr=0.05, boundary="reflect", init="", servo=None):
     return J.loads(JOB.format(seed=seed, kind=kind, gens=gens, pop=pop, sigma=sigma, lr=lr, boundary=boundary,
-                              init=init))
+                              init=init, servo="" if servo is None else f'servo = "{servo}"'))
 
 
+# The jobs whose runs end in the logged replay (record_rollouts: a real closed-loop compilation) name the
+# servo of the gradient jobs (spring; the analytic evaluator ignores the servo): every such replay in this
+# file, gradient mode included, is then one compiled program (the jit cache of the process)
 @pytest.fixture(scope="module")
 def job():
-    return make_job()
+    return make_job(servo="spring")
 
 
 @pytest.fixture(scope="module")
@@ -156,21 +163,21 @@ def test_resume_after_a_crash_inside_a_generation(full_run, job, evaluator, tmp_
 
 def test_refusals_of_the_output_directory(full_run, evaluator):
     with pytest.raises(RUN.ResumeError, match="pass --resume"):
-        RUN.run(make_job(), full_run.out_dir, evaluator=evaluator, progress="none")
+        RUN.run(make_job(servo="spring"), full_run.out_dir, evaluator=evaluator, progress="none")
     with pytest.raises(RUN.ResumeError, match="another configuration"):
-        RUN.run(make_job(pop=8), full_run.out_dir, evaluator=evaluator, resume=True, progress="none")
+        RUN.run(make_job(pop=8, servo="spring"), full_run.out_dir, evaluator=evaluator, resume=True, progress="none")
 
 
 def test_same_seed_same_result_other_seed_differs(full_run, evaluator, tmp_path):
-    again = RUN.run(make_job(), tmp_path / "a", evaluator=evaluator, progress="none", heldout=False)
+    again = RUN.run(make_job(servo="spring"), tmp_path / "a", evaluator=evaluator, progress="none", heldout=False)
     _same_result(again, full_run)
-    other = RUN.run(make_job(seed=1), tmp_path / "b", evaluator=evaluator, progress="none", heldout=False)
+    other = RUN.run(make_job(seed=1, servo="spring"), tmp_path / "b", evaluator=evaluator, progress="none", heldout=False)
     assert not np.array_equal(other.best_unit, full_run.best_unit)
 
 
 def test_nan_candidates_never_become_the_best_nor_poison_the_state(tmp_path):
     # start inside a region around the optimum (u = 0.3) where the "simulator" returns NaN + success
-    job = make_job(gens=5, pop=8, sigma=0.1, init="init = 0.3")
+    job = make_job(gens=5, pop=8, sigma=0.1, init="init = 0.3", servo="spring")  # the replay of `job` (above)
     space = SearchSpace.from_job(job)
     in_region = lambda u: jnp.all(jnp.abs(u - 0.3) < 0.12, axis=-1)  # noqa: E731
     seen = []
