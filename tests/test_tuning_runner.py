@@ -321,9 +321,11 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert killed == ref.report["heldout"]
 
 
-def test_sim_evaluator_binds_the_job_to_jaxwalk_sim_evaluate(monkeypatch, job, evaluator):
+def test_sim_evaluator_binds_the_job_to_jaxwalk_sim_evaluate(monkeypatch, evaluator):
     import sys
     import types
+
+    job = make_job()  # the default servo: jaxwalk.sim.evaluate is called without servo/sole keys
 
     calls = {}
 
