@@ -621,7 +621,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     compilation (~100 s on a GPU). ``None``: one call of P*R. ``progress(done, total)``: called
     after each device call with the rollouts done so far (of P*R). ``gait_from_params``: each
     candidate's ``params.gait`` sets the GPG's stair options (a job that searches ``gait.*`` leaves).
-    after each device call with the rollouts done so far (of P*R). ``physics``: the MJX backend
+    ``physics``: the MJX backend
     (:attr:`SimConfig.physics`); gradients need ``"jax"``.
     """
     servo = ("spring" if differentiable else SV.DEFAULT_SERVO) if servo is None else servo
