@@ -167,13 +167,15 @@ def play(q_m_prev, q, backlash):
     return xp.clip(q_m_prev, q - h, q + h)
 
 
-def servo_step(state: ServoState, q_goal, q, qd, p: ServoParams, dt: float, offset=0.0):
+def servo_step(state: ServoState, q_goal, q, qd, p: ServoParams, dt: float, offset=0.0, quantize: bool = True):
     """One substep of the cascade (module docstring). ``q``, ``qd``: joint position and velocity;
     ``offset``: the joint's calibration error (the servo drives ``q + offset`` to the goal).
+    ``quantize=False`` drops the encoder's rounding (``q_hat = q_m + offset``): the continuous servo of
+    the calibration fit (:mod:`jaxwalk.calibrate`), whose derivatives the rounding would zero.
     Returns ``(state, tau)``; a tripped servo gives only the brake torque ``-BRAKE_DAMPING qd``."""
     xp = fast_namespace(state, q, qd)
     q_m = play(state.q_m, q, p.backlash)
-    q_hat = p.resolution * xp.round((q_m + offset) / p.resolution)
+    q_hat = p.resolution * xp.round((q_m + offset) / p.resolution) if quantize else q_m + offset
     w_cmd = xp.clip(p.kpp * (q_goal - q_hat), -p.v_lim, p.v_lim)
     e = w_cmd - qd
     integ = xp.clip(state.integ + p.kvi * e * dt, -p.tau_lim, p.tau_lim)
