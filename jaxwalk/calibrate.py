@@ -71,8 +71,8 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
+from jaxwalk import model_file, robot, sim
 from jaxwalk import randomize as RZ
-from jaxwalk import robot, sim
 from jaxwalk import servo as SV
 from jaxwalk.logs import RobotLog
 from jaxwalk.rotation import quat_conj, quat_mul, quat_to_mat, quat_to_roll_pitch
@@ -692,23 +692,26 @@ def assemble(J: np.ndarray, p: int, k: int) -> np.ndarray:
 
 def levenberg_marquardt(fitter: Fitter, theta0, nus0, start, windows, latency, iters: int = 12, lam: float = 1e-2,
                         tol: float = 1e-4, bound: float = 6.0, history=None):
-    """LM on the normalised residual over ``(theta, nu_1 .. nu_W)``; returns
-    ``(theta, nus, cost, full J, r, iterations)``. ``bound``: |theta| limit (a step beyond it is clipped)."""
+    """LM on the normalised residual over ``(theta, nu_1 .. nu_W)``, with a unit Gaussian prior on the
+    nuisance (``nu`` is in units of :data:`NUISANCE_SCALE`, the assumed size of the initial-state errors:
+    cost ``+ |nu|^2 / 2``); returns ``(theta, nus, cost, full J, r, iterations)``. ``bound``: |x| limit."""
     p, k, W = fitter.lay.n, fitter.k, fitter.n_windows
     x = np.concatenate([np.asarray(theta0, float), np.asarray(nus0, float).reshape(-1)])
     split = lambda x: (x[:p], x[p:].reshape(W, k))  # noqa: E731
+    prior = np.r_[np.zeros(p), np.ones(k * W)]
+    total = lambda r, x: _cost(r) + 0.5 * float(np.sum(prior * x * x))  # noqa: E731
     r, Jw = fitter.jacobian(*split(x), start, windows, latency)
     J, r = assemble(Jw, p, k), r.reshape(-1)
-    cost = _cost(r)
+    cost = total(r, x)
     it = 0
     for it in range(1, iters + 1):
-        A, g = J.T @ J, J.T @ r
+        A, g = J.T @ J + np.diag(prior), J.T @ r + prior * x
         accepted = False
         for _ in range(8):
             step = -np.linalg.solve(A + lam * (np.diag(np.diag(A)) + np.eye(len(x))), g)
             cand = np.clip(x + step, -bound, bound)
             r_c = fitter.residual(*split(cand), start, windows, latency).reshape(-1)
-            c_c = _cost(r_c)
+            c_c = total(r_c, cand)
             if c_c < cost:
                 accepted = True
                 break
@@ -802,8 +805,9 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
         method_note = "lm"
     theta, nus, cost, J, r, it = lm(theta, nus, lat)
     if "latency" in fit_names:
+        prior = 0.5 * float(np.sum(np.asarray(nus) ** 2))
         for L_ in range(MAX_LATENCY + 1):
-            lat_costs[L_] = cost if L_ == lat else _cost(fitter.residual(theta, nus, start, windows, L_))
+            lat_costs[L_] = cost if L_ == lat else _cost(fitter.residual(theta, nus, start, windows, L_)) + prior
         best = min(lat_costs, key=lat_costs.get)
         say("  latency grid (cost per tick delay): " + ", ".join(f"{a}: {b:.5g}" for a, b in lat_costs.items()))
         if best != lat:
@@ -819,7 +823,7 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
     sigma, identified, why, svals = {}, {}, {}, []
     if p:
         s2 = float(r @ r) / max(N - J.shape[1], 1)
-        A = J.T @ J
+        A = J.T @ J + np.diag(np.r_[np.zeros(p), np.ones(J.shape[1] - p)])  # the nuisance's prior
         cov = s2 * np.linalg.pinv(A)[:p, :p]
         Jc = J[:, :p] - J[:, p:] @ np.linalg.lstsq(J[:, p:], J[:, :p], rcond=None)[0] if J.shape[1] > p else J[:, :p]
         col = np.sqrt(np.maximum(np.sum(Jc ** 2, 0), 1e-300))
@@ -910,3 +914,83 @@ def _rotvec_quat(v):
     if a < 1e-15:
         return np.array([1.0, 0.0, 0.0, 0.0])
     return np.r_[math.cos(a / 2), math.sin(a / 2) * np.asarray(v) / a]
+
+
+# ------------------------------------------------------------------------------------ model file and report
+def values_from_file(cal) -> dict:
+    """All constants' values from a :class:`jaxwalk.model_file.CalibratedModel` (base values where absent)."""
+    v = base_values()
+    for n in CONSTANTS:
+        if cal.value(n) is not None:
+            v[n] = np.asarray(cal.value(n), float)
+    return v
+
+
+def apply_to_mjmodel(model, values: dict):
+    """Write the mass, CoM, servo (position-actuator kp/kv: the ``spring`` servo's) and sole constants into an
+    MjModel in place (``jaxwalk model --model``'s standing check)."""
+    errors = errors_of(model, {k: np.asarray(v, float) for k, v in values.items()})
+    for k, v in RZ.model_error_fields(model, errors).items():
+        getattr(model, k)[:] = v
+    _, did = RZ.sole_dofs(model)
+    if did.size:
+        model.dof_damping[did] *= float(values["sole_c"][0]) / float(values["sole_k"][0])
+    return model
+
+
+def model_doc(res: Fit, prob: Problem, logs_info: list, settings: dict) -> dict:
+    """The ``DIR/model.yaml`` document (:mod:`jaxwalk.model_file` reads it)."""
+    consts = {}
+    for n in res.fit:
+        c = CONSTANTS[n]
+        sig = res.sigma.get(n)
+        consts[n] = {"value": [float(x) for x in res.values[n]],
+                     "sigma": None if sig is None or not np.all(np.isfinite(sig)) else [float(x) for x in sig],
+                     "identified": bool(res.identified.get(n, False)), "unit": c.unit,
+                     "start": [float(x) for x in res.start[n]], "threshold_1sigma": c.tol,
+                     "threshold_kind": "relative" if c.transform == "log" else "absolute", "meaning": c.source}
+        if n in res.why:
+            consts[n]["not_identified_because"] = res.why[n]
+    return {
+        "format": model_file.FORMAT,
+        "base": {"variant": prob.variant, "sole": prob.sole, "servo": prob.servo},
+        "fit": list(res.fit),
+        "constants": consts,
+        "not_identified": [n for n in res.fit if not res.identified.get(n, False)],
+        "residual_rms": {"normalised_before": res.rms_before, "normalised_after": res.rms_after,
+                         "si_before": res.rms_si_before, "si_after": res.rms_si_after,
+                         "noise_scales": {k: (list(v) if isinstance(v, tuple) else v) for k, v in SIGMA.items()}},
+        "singular_values": res.singular_values,
+        "latency_costs": {int(k): float(v) for k, v in res.latency_costs.items()},
+        "logs": logs_info,
+        "settings": dict(settings, method=res.method, iterations=res.iterations, windows=res.n_windows,
+                         residuals=res.n_residuals, cost_before=res.cost_before, cost_after=res.cost_after,
+                         wall_s=round(res.wall_s, 1)),
+    }
+
+
+def report_text(res: Fit, prob: Problem, logs_info: list) -> str:
+    """``DIR/report.txt``: constants (start, fit, 1-sigma, identified), residuals per channel, what is not identified."""
+    lines = [f"jaxwalk calibrate: {len(logs_info)} log(s), {res.n_windows} windows, base {prob.variant} + {prob.sole} "
+             f"sole + {prob.servo} servo, {res.method}, {res.iterations} iterations, {res.wall_s:.1f} s",
+             "", f"{'constant':12} {'unit':6} {'start':>24} {'fitted':>24} {'1-sigma':>22}  identified"]
+    fmt = lambda a: " ".join(f"{x:.5g}" for x in np.atleast_1d(a))  # noqa: E731
+    for n in res.fit:
+        sig = res.sigma.get(n)
+        lines.append(f"{n:12} {CONSTANTS[n].unit:6} {fmt(res.start[n]):>24} {fmt(res.values[n]):>24} "
+                     f"{fmt(sig) if sig is not None else '-':>22}  {'yes' if res.identified.get(n) else 'NO'}")
+    lines += ["", "residual RMS per channel (normalised by the noise scale; SI in brackets), before -> after:"]
+    for c in res.rms_before:
+        si = {"q": "q", "gyro": "gyro", "accel": "accel", "tilt": "tilt"}.get(c)
+        extra = (f" [{res.rms_si_before[si]:.3g} -> {res.rms_si_after[si]:.3g}]" if si else
+                 f" [force {res.rms_si_before['ft_force_N']:.3g} -> {res.rms_si_after['ft_force_N']:.3g} N, torque "
+                 f"{res.rms_si_before['ft_torque_Nm']:.3g} -> {res.rms_si_after['ft_torque_Nm']:.3g} N m]")
+        lines.append(f"  {c:6} {res.rms_before[c]:8.3f} -> {res.rms_after[c]:8.3f}{extra}")
+    if res.latency_costs:
+        lines.append("latency grid (cost per tick delay): " + ", ".join(f"{k}: {v:.5g}" for k, v in res.latency_costs.items()))
+    bad = [n for n in res.fit if not res.identified.get(n)]
+    lines += ["", "not identified by these logs: " + (", ".join(f"{n} ({res.why.get(n, '')})" for n in bad) if bad else "none"),
+              f"(thresholds: 1-sigma above Constant.tol, or a singular value of the column-normalised Jacobian below "
+              f"{SV_RATIO:g} of the largest; singular values {', '.join(f'{x:.3g}' for x in res.singular_values)})", ""]
+    lines += ["logs:"] + [f"  {d['path']}  sha256 {d['sha256'][:16]}  {d['duration_s']:.2f} s" for d in logs_info]
+    return "\n".join(lines) + "\n"

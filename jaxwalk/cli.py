@@ -21,7 +21,7 @@ import time
 import webbrowser
 from pathlib import Path
 
-from jaxwalk import distributed, replay, robot
+from jaxwalk import distributed, model_file, replay, robot
 from jaxwalk import export as ex
 from jaxwalk import params as P
 from jaxwalk import scenarios as SC
@@ -44,7 +44,7 @@ class UserError(Exception):
 
 
 def _user_error_types() -> tuple:
-    return UserError, ex.ExportError, JobError, ResumeError, DistributedError, OSError
+    return UserError, ex.ExportError, JobError, ResumeError, DistributedError, model_file.ModelFileError, OSError
 
 
 def _one_line(e: BaseException) -> str:
@@ -106,8 +106,23 @@ def _check_out_file(opt: str, path):
 
 
 def _cmd_model(args) -> int:
+    cal = None
+    if args.model:
+        cal = model_file.load(args.model)  # ModelFileError: one line, exit 2
+        args.variant = cal.variant
     print(f"loading the THORMANG3 model '{args.variant}' ...", flush=True)
-    model = robot.load_model(args.variant)
+    model = robot.load_model(args.variant, sole=cal.sole) if cal else robot.load_model(args.variant)
+    if cal is not None:
+        from jaxwalk import calibrate  # the boundary (see the imports): JAX, MJX
+
+        calibrate.apply_to_mjmodel(model, calibrate.values_from_file(cal))
+        print(f"calibrated model {args.model} (sha256 {cal.sha256[:12]}): base {cal.variant} + {cal.sole} sole + "
+              f"{cal.servo} servo")
+        for n, c in cal.constants.items():
+            sig = c.get("sigma")
+            print(f"  {n:12} {' '.join(f'{v:.5g}' for v in c['value']):>24} {c.get('unit', ''):6} 1-sigma "
+                  f"{' '.join(f'{v:.2g}' for v in sig) if sig else '-':>14}  "
+                  f"{'identified' if c.get('identified') else 'NOT identified'}")
     facts = robot.model_facts(model)
     print(f"THORMANG3 model '{args.variant}': {robot.model_path(args.variant)}")
     print(f"  total mass        {facts['total_mass_kg']:.3f} kg (above the F/T sensors {facts['mass_above_ft_kg']:.3f} kg)")
@@ -211,6 +226,14 @@ def _cmd_simulate(args) -> int:
         raise UserError(f"--chunk {args.chunk}: must be >= 1")
     _check_out_file("--json", args.json)
     _check_out_file("--rrd", args.rrd)
+    if args.model:  # a calibrated model: its sole and servo unless named the same
+        cal = model_file.load(args.model)
+        for opt, given, have in (("--sole", args.sole, cal.sole), ("--servo", args.servo, cal.servo)):
+            if given is not None and given != have:
+                raise UserError(f"{opt} {given}: the model file {args.model} was calibrated with {have}")
+        args.sole, args.servo = cal.sole, cal.servo
+    args.sole = args.sole or "rubber"
+    args.servo = args.servo or SV.DEFAULT_SERVO
     if args.rrd:
         if importlib.util.find_spec("rerun") is None:
             raise UserError(f"--rrd {args.rrd}: rerun-sdk is not installed here (pip install rerun-sdk==0.41.0)")
@@ -232,7 +255,7 @@ def _cmd_simulate(args) -> int:
     outcome, log, info = sim.simulate(args.scenario, controller=args.controller, noise=args.noise, batch=args.batch,
                                       seed=args.seed, params=params, gait_variant=args.gait, log=bool(args.rrd),
                                       chunk=args.chunk, progress=progress, servo=args.servo,
-                                      sole=args.sole, physics=args.physics)
+                                      sole=args.sole, physics=args.physics, robot_name=args.model or "johnny5")
     wall = time.perf_counter() - t0
     rec = sim.summary(outcome, info, args.scenario, args.batch)
     rec["wall_seconds"], rec["wall_scope"] = wall, WALL_SCOPE
@@ -347,6 +370,95 @@ def _serve_replay(args, path) -> int:
                 proc.wait()
 
 
+def _cmd_calibrate(args) -> int:
+    """``jaxwalk calibrate LOGS... --model BASE --fit SPEC --out DIR``: every check before anything heavy."""
+    from jaxwalk import logs as LG  # host module (NumPy, rosbags): reading the logs loads no JAX
+
+    try:
+        fit_names = _parse_fit(args.fit)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    for opt, v, lo in (("--window", args.window, 0.05), ("--stride", args.stride, 0.008)):
+        if v is not None and not v >= lo:
+            raise UserError(f"{opt} {v}: must be >= {lo} s")
+    if args.iters < 1:
+        raise UserError(f"--iters {args.iters}: must be >= 1")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: is a file, give a directory")
+    if (out / "model.yaml").exists() and not args.overwrite:
+        raise UserError(f"--out {out}: already holds a calibration (model.yaml): pass --overwrite to replace it")
+    start_file = None
+    if model_file.is_model_file(args.model):
+        start_file = model_file.load(args.model)
+        variant, sole, servo = start_file.variant, start_file.sole, start_file.servo
+    elif args.model in ("johnny5", "nominal"):
+        variant, sole, servo = args.model, args.sole, args.servo
+    else:
+        raise UserError(f"--model {args.model!r}: expected johnny5, nominal or a calibrated model file (*.yaml)")
+    if servo not in SV.VARIANTS:
+        raise UserError(f"--servo {servo}: calibration fits the Dynamixel cascade, one of {', '.join(SV.VARIANTS)}")
+    spans = None
+    if args.span:
+        try:
+            spans = [tuple(float(x) for x in s.split(":")) for s in args.span]
+            assert all(len(s) == 2 and s[0] < s[1] for s in spans)
+        except (ValueError, AssertionError):
+            raise UserError(f"--span {' '.join(args.span)}: expected T0:T1 in seconds with T0 < T1") from None
+    logs, info = [], []
+    for path in args.logs:
+        try:
+            lg = LG.read_log(path, args.mapping)
+        except LG.LogError as e:
+            raise UserError(f"{path}: {_one_line(e)}") from None
+        logs.append(lg)
+        info.append({"path": str(path), "sha256": model_file.sha256_file(path), "duration_s": float(lg.duration),
+                     "ticks": len(lg)})
+    _setup_jax()
+    from jaxwalk import calibrate as CAL  # the boundary (see the imports): JAX, MJX
+
+    prob = CAL.Problem(variant=variant, sole=sole, servo=servo)
+    start = CAL.values_from_file(start_file) if start_file else CAL.base_values()
+    ws = []
+    for path, lg in zip(args.logs, logs):
+        try:
+            w, _ = CAL.make_windows(lg, prob.model, args.window, args.stride, spans)
+        except ValueError as e:
+            raise UserError(f"{path}: {_one_line(e)}") from None
+        ws.append(w)
+    windows = CAL.concat_windows(*ws)
+    n_w, n_t = int(windows.q.shape[0]), int(windows.q.shape[1])
+    print(f"calibrate {', '.join(fit_names)}: {len(logs)} log(s), {n_w} windows of {n_t} ticks; base {variant} + "
+          f"{sole} sole + {servo} servo", flush=True)
+    print("compiling the replay and its forward-mode Jacobian (first call, a few minutes on CPU)", flush=True)
+    res = CAL.fit(prob, windows, fit_names, start=start, iters=args.iters, method=args.method,
+                  progress=lambda s: print(s, flush=True))
+    out.mkdir(parents=True, exist_ok=True)
+    settings = {"window_s": args.window, "stride_s": args.stride, "spans": spans, "start": args.model}
+    model_file.dump(CAL.model_doc(res, prob, info, settings), out / "model.yaml")
+    text = CAL.report_text(res, prob, info)
+    (out / "report.txt").write_text(text)
+    print(text, end="")
+    print(f"wrote {out / 'model.yaml'} and {out / 'report.txt'}")
+    return 0
+
+
+def _parse_fit(spec: str) -> tuple:
+    """``--fit`` names without importing JAX (jaxwalk.calibrate.parse_spec's rules)."""
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    known = ("servo_hip", "servo_knee", "servo_ankle", "latency", "backlash", "sole_k", "sole_c", "ft_scale",
+             "ft_offset", "gyro_bias", "trunk_mass", "com_offset")
+    aliases = {"servo_kp": ("servo_hip", "servo_knee", "servo_ankle")}
+    if not names:
+        raise ValueError("--fit is empty: name at least one constant")
+    out = []
+    for n in names:
+        if n not in known and n not in aliases:
+            raise ValueError(f"--fit {n!r}: unknown constant; expected one of {', '.join(known + tuple(aliases))}")
+        out.extend(aliases.get(n, (n,)))
+    return tuple(n for n in known if n in out)
+
+
 def _cmd_cache(args) -> int:
     d = jax_cache_dir()
     if d is None:
@@ -388,6 +500,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     p = sub.add_parser("model", help="print the model facts and run the 5 s standing check (MJX and MuJoCo C)")
     p.add_argument("--variant", default="johnny5", choices=("nominal", "johnny5"))
+    p.add_argument("--model", default=None, metavar="MODEL.yaml",
+                   help="a calibrated model file (jaxwalk calibrate): its base variant with the fitted constants")
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--backend", default="both", choices=("mjx", "c", "both"))
     p.add_argument("--json", metavar="FILE")
@@ -398,10 +512,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--controller", default="robotis", choices=CONTROLLERS)
     p.add_argument("--noise", default="none", choices=NOISE_LEVELS)
-    p.add_argument("--servo", default=SV.DEFAULT_SERVO, choices=SV.SERVO_MODELS,
-                   help="leg servo model: spring (Gazebo stiffness, default) or dynamixel (H54 cascade, jaxwalk.servo)")
-    p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"),
+    p.add_argument("--servo", default=None, choices=SV.SERVO_MODELS,
+                   help=f"leg servo model (default {SV.DEFAULT_SERVO}): spring (Gazebo stiffness) or the H54 cascade "
+                   "(jaxwalk.servo)")
+    p.add_argument("--sole", default=None, choices=("rubber", "rigid"),
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")
+    p.add_argument("--model", default=None, metavar="MODEL.yaml",
+                   help="a calibrated model file (jaxwalk calibrate): its base model, the worlds centred on its fit")
     p.add_argument("--physics", default="jax", metavar="|".join(PHYSICS),
                    help="MJX physics backend: jax (default) or warp (MuJoCo Warp, needs warp-lang)")
     p.add_argument("--gait", default=None, choices=[v.value for v in GaitVariant],
@@ -460,6 +577,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --web: the port of the gRPC server holding the recording (default 9876)")
     p.add_argument("--no-open", action="store_true", help="with --web: print the address, open no browser")
     p.set_defaults(func=_cmd_replay)
+    p = sub.add_parser("calibrate", help="fit the model's uncertain constants to robot logs (ROS 1 bags, CSV, NPZ): "
+                       "writes DIR/model.yaml and DIR/report.txt (issue 21)")
+    p.add_argument("logs", nargs="+", metavar="LOG", help="robot logs: .bag (ROS 1), .csv or .npz (jaxwalk.logs)")
+    p.add_argument("--model", default="johnny5", metavar="BASE",
+                   help="base model: johnny5 (default), nominal, or a calibrated model.yaml to start from")
+    p.add_argument("--fit", required=True, metavar="SPEC",
+                   help="constants to fit, comma-separated: servo_kp (= servo_hip,servo_knee,servo_ankle), latency, "
+                   "backlash, sole_k, sole_c, ft_scale, ft_offset, gyro_bias, trunk_mass, com_offset")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--servo", default=SV.DEFAULT_SERVO, choices=tuple(SV.VARIANTS), help="base servo variant")
+    p.add_argument("--sole", default="rubber", choices=("rubber", "rigid"))
+    p.add_argument("--window", type=float, default=0.5, metavar="S", help="replay window length [s] (default 0.5)")
+    p.add_argument("--stride", type=float, default=None, metavar="S", help="window spacing [s] (default: the length)")
+    p.add_argument("--span", nargs="+", default=None, metavar="T0:T1",
+                   help="log time spans [s] the windows may lie in (default: the whole log); keep pushes out")
+    p.add_argument("--iters", type=int, default=12, help="Levenberg-Marquardt iterations (default 12)")
+    p.add_argument("--method", default="lm", choices=("lm", "cmaes"),
+                   help="lm: Levenberg-Marquardt with forward-mode derivatives; cmaes: CMA-ES first, then LM")
+    p.add_argument("--mapping", default=None, metavar="FILE", help="topic / joint name mapping (jaxwalk.logs)")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier calibration in DIR")
+    p.set_defaults(func=_cmd_calibrate)
     p = sub.add_parser("cache", help="show (or --clear) the persistent JAX compilation cache; override its folder "
                        "with JAXWALK_JAX_CACHE=DIR, disable it with JAXWALK_JAX_CACHE=off")
     p.add_argument("--clear", action="store_true", help="delete the cache folder")

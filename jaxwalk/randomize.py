@@ -145,6 +145,11 @@ class ModelSpec(NamedTuple):
     # rubber sole stiffness factor (assumption, assets/thormang3/build_mjcf.py: 1e6 N/m per foot is a guess
     # within 3x either way); damping scales with it. No effect on the rigid sole.
     sole_stiffness_scale: Range = (0.33, 3.0)
+    # a calibrated model's centres (jaxwalk.model_file.CalibratedModel.model_spec; None: the base model's): the
+    # fitted servo-loop factor per leg joint, multiplying kp_scale and kv_scale, and the fitted pelvis CoM
+    # shift [m] that com_offset's symmetric range is drawn about
+    servo_scale: Optional[Tuple[float, ...]] = None
+    com_offset_centre: Optional[Tuple[float, float, float]] = None
 
 
 class TerrainSpec(NamedTuple):
@@ -242,7 +247,7 @@ def check_spec(spec: WorldSpec) -> None:
     def walk(obj, prefix):
         for name, v in obj._asdict().items():
             path = f"{prefix}.{name}"
-            if name in ("mass_total", "ankle_kp_scale") and v is None:
+            if name in ("mass_total", "ankle_kp_scale", "servo_scale", "com_offset_centre") and v is None:
                 continue
             if isinstance(v, tuple) and len(v) == 2 and all(isinstance(a, (int, float)) for a in v) \
                     and name not in ("latency",) and not name.endswith("_probs"):
@@ -304,8 +309,14 @@ def sample_model_errors(spec: ModelSpec, key, model) -> ModelErrors:
         idx = jnp.asarray(ANKLE_JOINTS)
         kp = kp.at[idx].set(ka)
         kv = kv.at[idx].multiply(jnp.sqrt(ka))
+    if spec.servo_scale is not None:  # a calibrated model's per-joint centre (no draw: the streams stay)
+        kp = kp * jnp.asarray(spec.servo_scale, kp.dtype)
+        kv = kv * jnp.asarray(spec.servo_scale, kv.dtype)
+    com = _sym(k[2], spec.com_offset, (3,))
+    if spec.com_offset_centre is not None:
+        com = com + jnp.asarray(spec.com_offset_centre, com.dtype)
     return ModelErrors(
-        mass_total=mass, link_mass_scale=link, com_offset=_sym(k[2], spec.com_offset, (3,)),
+        mass_total=mass, link_mass_scale=link, com_offset=com,
         joint_offset=_sym(k[3], spec.joint_offset, (N_LEG_JOINTS,)),
         kp_scale=kp, kv_scale=kv,
         torque_scale=_u(k[6], spec.torque_scale, (N_LEG_JOINTS,)),

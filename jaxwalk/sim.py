@@ -36,7 +36,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from mujoco import mjx
 
-from jaxwalk import balance, gait, randomize, replay, robot, sensors
+from jaxwalk import balance, gait, model_file, randomize, replay, robot, sensors
 from jaxwalk import params as P
 from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
@@ -552,14 +552,17 @@ def noise_spec(noise: Noise | str):
     return randomize.none_spec() if noise == "none" else randomize.default_spec()
 
 
-def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=None, t_end=None):
+def make_scenarios(names, noise: str, n: int, seed: int, model=None, n_steps=None, t_end=None, calibrated=None):
     """``n`` rollouts cycling over ``names`` with worlds from the noise spec; world i from
-    ``fold_in(PRNGKey(seed), i)``. Returns ``(RolloutInputs batch, n_ticks, names per rollout)``."""
+    ``fold_in(PRNGKey(seed), i)``. Returns ``(RolloutInputs batch, n_ticks, names per rollout)``.
+    ``calibrated``: a :class:`jaxwalk.model_file.CalibratedModel` the model errors centre on."""
     spec = noise_spec(noise)
     if n < 1:
         raise ValueError(f"batch={n} must be >= 1")
     names = [names] if isinstance(names, str) else list(names)
     model = robot.load_model("johnny5") if model is None else model
+    if calibrated is not None:
+        spec = calibrated_entries([("", spec, 1)], calibrated, model)[0][1]
     scen, n_ticks, per = build_rollouts([(nm, spec, 1) for nm in names], jax.random.PRNGKey(seed), model,
                                         n_steps, t_end) if n == len(names) else (None, None, None)
     if scen is None:  # cycle: rollout i runs names[i % len(names)], world from fold_in(key, i)
@@ -591,6 +594,33 @@ def _model(variant: str, sole: str = "rubber", physics: str = "jax"):
         m = robot.load_model(variant, sole=sole)
         _MODELS[variant, sole, physics] = (m, put_model(m, physics))
     return _MODELS[variant, sole, physics]
+
+
+def resolve_robot(robot_name: str):
+    """``(MJCF variant, CalibratedModel or None)`` of a ``robot``: a variant name (``"johnny5"``) or a model
+    file written by ``jaxwalk calibrate`` (:mod:`jaxwalk.model_file`)."""
+    if model_file.is_model_file(robot_name):
+        cal = model_file.load(robot_name)
+        return cal.variant, cal
+    return robot_name, None
+
+
+def calibrated_entries(entries, cal, model) -> list:
+    """Rollout entries whose model randomisation is centred on a calibrated model (``cal``; None: as given)."""
+    if cal is None:
+        return list(entries)
+    total = float(np.sum(np.asarray(model.body_mass)))
+    return [(n, spec._replace(model=cal.model_spec(spec.model, total)), c) for n, spec, c in entries]
+
+
+def _robot_rollouts(robot_name, sole, physics, scenarios, key):
+    """``(model, mx, RolloutInputs, n_ticks, names)`` of :func:`evaluate` / :func:`record_rollouts`."""
+    variant, cal = resolve_robot(robot_name)
+    if cal is not None and cal.sole != sole:
+        raise ValueError(f"robot {robot_name}: calibrated on the {cal.sole!r} sole, asked to run sole={sole!r}")
+    model, mx = _model(variant, sole, physics)
+    scen, n_ticks, names = build_rollouts(calibrated_entries(rollout_entries(scenarios), cal, model), key, model)
+    return model, mx, scen, n_ticks, names
 
 
 def rollout_entries(mix) -> list:
@@ -629,8 +659,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     if differentiable and physics != Physics.JAX:
         raise ValueError(f"physics={physics.value!r}: gradient evaluation needs physics='jax' (MJX-Warp has no "
                          "derivatives, mujoco doc/mjx.rst)")
-    model, mx = _model(robot, sole, physics)
-    scen, n_ticks, _ = build_rollouts(rollout_entries(scenarios), key, model)
+    model, mx, scen, n_ticks, _ = _robot_rollouts(robot, sole, physics, scenarios, key)
     cfg = SimConfig(controller=controller, gait=controller_gait(controller), n_ticks=n_ticks, servo=servo,
                     physics=physics, gait_from_params=gait_from_params or uses_gait_params(params_batch))
     if differentiable and servo != "spring":
@@ -796,7 +825,7 @@ def broadcast_params(params, n: int):
 
 def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0, params=None,
              gait_variant=None, log=False, model=None, chunk=None, progress=None, n_ticks=None, startup=None,
-             servo=SV.DEFAULT_SERVO, sole="rubber", gait_config=None, physics="jax"):
+             servo=SV.DEFAULT_SERVO, sole="rubber", gait_config=None, physics="jax", robot_name="johnny5"):
     """Run ``batch`` rollouts; returns ``(Outcome as NumPy, Log or None, info dict)``.
 
     ``params``: a :class:`jaxwalk.params.Params` (broadcast to the batch) or one with a leading
@@ -808,13 +837,15 @@ def simulate(scenario_names, controller="robotis", noise="none", batch=1, seed=0
     (:func:`jaxwalk.robot.load_model`; ignored when ``model`` is given). ``info["scenarios"]`` is the
     RolloutInputs batch (terrain, worlds; for :func:`jaxwalk.replay.write_rrd`). ``gait_config``: a
     :class:`jaxwalk.gait.GaitConfig` instead of the controller's (``gait_variant``), e.g. with the stair
-    options of a tuned gait. ``physics``: ``"jax"`` or ``"warp"`` (:attr:`SimConfig.physics`).
+    options of a tuned gait. ``physics``: ``"jax"`` or ``"warp"`` (:attr:`SimConfig.physics`). ``robot_name``: the
+    MJCF variant or a calibrated model file (:func:`resolve_robot`: its base variant, the worlds centred on it).
     """
     if gait_config is not None and gait_variant is not None:
         raise ValueError("give gait_variant or gait_config, not both")
     physics = check_physics(physics)
-    model, mx = _model("johnny5", sole, physics) if model is None else (model, put_model(model, physics))
-    scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model)
+    variant, cal = resolve_robot(robot_name)
+    model, mx = _model(variant, sole, physics) if model is None else (model, put_model(model, physics))
+    scen, plan_ticks, names = make_scenarios(scenario_names, noise, batch, seed, model, calibrated=cal)
     if n_ticks is not None and not 1 <= int(n_ticks) <= plan_ticks:
         raise ValueError(f"n_ticks={n_ticks}: must be in [1, {plan_ticks}] (the plan's ticks)")
     n_ticks = plan_ticks if n_ticks is None else int(n_ticks)
@@ -895,8 +926,7 @@ def record_rollouts(params, scenarios, key, rollouts: dict, out_dir, *, controll
     after the labels and the batch indices (``/best_rollout_12``); ``progress(k, n, label)`` after
     each rollout written.
     """
-    model, mx = _model(robot, sole, physics)
-    scen, n_ticks, names = build_rollouts(rollout_entries(scenarios), key, model)
+    model, mx, scen, n_ticks, names = _robot_rollouts(robot, sole, physics, scenarios, key)
     labels = list(rollouts)
     idx = np.array([int(rollouts[k]) for k in labels])
     R = int(scen.z0.shape[0])

@@ -72,7 +72,7 @@ def test_ruff_is_clean():
 NUMPY_RUNTIME = ("jaxwalk", "jaxwalk.types", "jaxwalk.xp", "jaxwalk.rotation", "jaxwalk.kinematics", "jaxwalk.params",
                  "jaxwalk.limits", "jaxwalk.export", "jaxwalk.balance", "jaxwalk.balance.synthetic", "jaxwalk.gait",
                  "jaxwalk.runtime", "jaxwalk.servo", "jaxwalk.metrics")
-HOST_NO_JAX = ("jaxwalk.logs", "jaxwalk.robot", "jaxwalk.terrain", "jaxwalk.scenarios", "jaxwalk.replay",
+HOST_NO_JAX = ("jaxwalk.logs", "jaxwalk.model_file", "jaxwalk.robot", "jaxwalk.terrain", "jaxwalk.scenarios", "jaxwalk.replay",
                "jaxwalk.plant_c", "jaxwalk.gait.feasibility", "jaxwalk.cli", "tuning", "tuning.job", "tuning.scenarios",
                "tuning.space", "tuning.objective", "tuning.optimizers", "tuning.evaluators", "tuning.runner")
 

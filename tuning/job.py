@@ -25,6 +25,8 @@ import numpy as np
 from jaxwalk import metrics as M
 from jaxwalk import params as JP
 from jaxwalk.limits import effective_path, export_range
+from jaxwalk.model_file import ModelFileError, is_model_file
+from jaxwalk.model_file import load as load_model_file
 from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
 from jaxwalk.types import PHYSICS, Controller
 from tuning import scenarios as MIX
@@ -130,9 +132,12 @@ class Job:
     seed: int = 0
     dtype: str = "float32"
     description: str = ""
+    robot_sha256: str = ""  # sha256 of a calibrated model file (robot = "DIR/model.yaml"): its content is the job's
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        if not d["robot_sha256"]:  # a named variant: older jobs' fingerprints stay valid
+            del d["robot_sha256"]
         # unset ankle_kp_scale / beyond_export_range are left out: fingerprints (and checkpoints) of older
         # jobs stay valid
         d["search"] = [{k: v for k, v in s.items() if not (k == "beyond_export_range" and not v)} for s in d["search"]]
@@ -166,7 +171,9 @@ name = "str"                       # required
 description = "str"                # optional
 controller = "robotis" | "thesis"
 preset = "robotis" | "ppc" | "thor_mang" | "thesis_start" | "zero"   # source of the un-searched leaves
-robot = "johnny5" | "nominal"      # MJCF variant (default johnny5)
+robot = "johnny5" | "nominal" | "DIR/model.yaml"   # MJCF variant (default johnny5) or a calibrated model file
+                                   # (jaxwalk calibrate; relative to the working directory): its base variant, sole
+                                   # and servo, the model randomisation centred on the fitted values
 servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo (default dynamixel_mid; gradient jobs spring)
 sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
 physics = "jax" | "warp"           # MJX backend (default jax; warp = MuJoCo Warp, no gradients; jaxwalk tune --physics)
@@ -479,9 +486,25 @@ def job_from_dict(d: dict) -> Job:
     description = r.get(d, "description", "", str, "")
     controller = r.get(d, "controller", "", str, choices=CONTROLLERS)
     preset = r.get(d, "preset", "", str, choices=JP.PRESETS)
-    robot = r.get(d, "robot", "", str, "johnny5", choices=ROBOTS)
+    sole_given, servo_given = "sole" in d, "servo" in d
+    robot = r.get(d, "robot", "", str, "johnny5")
+    cal = None
+    if isinstance(robot, str) and is_model_file(robot):
+        try:
+            cal = load_model_file(robot)  # a calibrated model (jaxwalk calibrate --out DIR: DIR/model.yaml)
+        except ModelFileError as e:
+            r.err(f"robot = {robot!r}: {e}")
+    elif robot is not None and robot not in ROBOTS:
+        r.err(f"robot = {robot!r}: expected one of {', '.join(ROBOTS)} or a calibrated model file (*.yaml, "
+              "jaxwalk calibrate)")
     servo = r.get(d, "servo", "", str, None, choices=SERVO_MODELS)  # None: the default, set below
     sole = r.get(d, "sole", "", str, "rubber", choices=("rubber", "rigid"))
+    if cal is not None:  # the calibrated model's sole and servo unless the job names the same ones
+        if sole_given and sole != cal.sole:
+            r.err(f"sole = {sole!r}: the model file {robot} was calibrated on the {cal.sole!r} sole")
+        if servo_given and servo != cal.servo:
+            r.err(f"servo = {servo!r}: the model file {robot} was calibrated with servo {cal.servo!r}")
+        sole, servo = cal.sole, cal.servo
     physics = r.get(d, "physics", "", str, "jax", choices=PHYSICS)
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
@@ -504,7 +527,7 @@ def job_from_dict(d: dict) -> Job:
     return Job(name=name, controller=controller, preset=preset, search=search, scenarios=scen,
                objective=objective, constraints=constraints, optimizer=optimizer, heldout=heldout,
                robot=robot, servo=servo, sole=sole, physics=physics or "jax", seed=seed, dtype=dtype,
-               description=description)
+               description=description, robot_sha256=cal.sha256 if cal is not None else "")
 
 
 def physics_error(physics, optimizer_kind: str):

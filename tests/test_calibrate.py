@@ -1,0 +1,212 @@
+"""jaxwalk.calibrate (issue #21): a synthetic bag through the reader into the fit, the fit loss's forward-mode
+derivative against central differences, recovery of 3 constants, and a job that names a calibrated model.
+
+Cheap by design: one short squat log (tests/data/calib_squat.npz, written by
+``experiments/calibrate_synthetic.py --fixture``: the hidden model differs from the base only in the three
+constants fitted here), two 0.2 s windows, and one compiled program (the replay's residual and its
+block-sparse Jacobian, ``Fitter(single_program=True)``) shared by the module's tests.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jaxwalk import logs as L
+from jaxwalk import model_file
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURE = ROOT / "tests" / "data" / "calib_squat.npz"
+FIT = ("servo_knee", "sole_k", "ft_scale")
+WINDOW, SPAN = 0.2, (0.9, 1.35)  # s: two windows in the squat's descent (both feet loaded, knees moving)
+# recovery tolerances (|fit - true| / true): 5 % on the knee servo factor, 15 % on the sole stiffness factor,
+# 0.5 % on the F/T scale (the accuracy a tuning would care about: assumption, as in calibrate_synthetic.py)
+TOL = {"servo_knee": 0.05, "sole_k": 0.15, "ft_scale": 0.005}
+
+
+@pytest.fixture(scope="module")
+def log():
+    return L.read_npz(FIXTURE)
+
+
+@pytest.fixture(scope="module")
+def bag_log(log, tmp_path_factory):
+    path = L.write_bag(log, tmp_path_factory.mktemp("bag") / "squat.bag")
+    return L.read_bag(path)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    from jaxwalk import calibrate as C
+
+    return C.Problem()
+
+
+@pytest.fixture(scope="module")
+def windows(bag_log, problem):
+    from jaxwalk import calibrate as C
+
+    w, starts = C.make_windows(bag_log, problem.model, WINDOW, spans=[SPAN])
+    assert len(starts) == 2
+    return w
+
+
+@pytest.fixture(scope="module")
+def fitter(windows, problem):
+    from jaxwalk import calibrate as C
+
+    return C.Fitter(problem, FIT, int(windows.q.shape[0]), int(windows.q.shape[1]), single_program=True)
+
+
+def test_synthetic_bag_round_trip_gives_the_same_fit_input(log, bag_log, problem):
+    """The NPZ and its ROS 1 bag (rosbags) give the same windows: initial state, hold torques, targets."""
+    from jaxwalk import calibrate as C
+
+    assert len(bag_log) == len(log)
+    a, sa = C.make_windows(log, problem.model, WINDOW, spans=[SPAN])
+    b, sb = C.make_windows(bag_log, problem.model, WINDOW, spans=[SPAN])
+    assert sa == sb
+    for name in a._fields:
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-5, atol=1e-4, err_msg=name)
+    # the window's start: the logged joints, the soles on the floor, torques that carry the robot's weight
+    np.testing.assert_allclose(a.qpos0[0, C.robot.leg_qpos_adr(problem.model)], log.q_present[sa[0]], atol=1e-6)
+    assert np.all(np.abs(a.tau0[:, [3, 9]]) > 10.0)  # both knees hold the squatting robot (N m)
+
+
+def test_fit_loss_derivative_matches_central_differences(fitter, windows, log):
+    """d/dtheta of 0.5 |r|^2 from the forward-mode Jacobian (J^T r) against central differences of the loss,
+    away from the optimum (the base values; the log's model differs in all three)."""
+    from jaxwalk import calibrate as C
+
+    start = C.base_values()
+    theta = np.zeros(len(FIT))
+    r, J = fitter.jacobian(theta, None, start, windows, 1)
+    grad = np.einsum("wn,wnp->p", r, J[..., :len(FIT)])
+    h = 1e-2  # theta units (1 % of each factor's log scale): float32 residuals, large enough to clear rounding
+    fd = np.zeros(len(FIT))
+    for i in range(len(FIT)):
+        e = np.zeros(len(FIT))
+        e[i] = h
+        lp = C._cost(fitter.residual(theta + e, None, start, windows, 1))
+        lm = C._cost(fitter.residual(theta - e, None, start, windows, 1))
+        fd[i] = (lp - lm) / (2 * h)
+    rel = np.abs(grad - fd) / np.maximum(np.abs(fd), 1e-9)
+    assert np.all(np.abs(grad) > 1.0), grad  # a real slope, not a flat direction
+    assert np.all(rel < 0.02), (grad, fd, rel)
+    assert np.all(np.sign(grad) == np.sign(fd))
+
+
+def test_three_constants_are_recovered_from_a_short_log(fitter, windows, problem, log):
+    """Knee servo factor, sole stiffness factor and F/T scale from 0.4 s of a synthetic squat (sensor noise,
+    encoder rounding in the log; the fit's servo is continuous), starting from the base values."""
+    from jaxwalk import calibrate as C
+
+    truth = log.meta["truth"]
+    res = C.fit(problem, windows, FIT, fitter=fitter, iters=6)
+    for n in FIT:
+        got, want = float(res.values[n][0]), float(truth[n][0])
+        assert abs(got - want) / want < TOL[n], (n, got, want)
+        assert res.identified[n], (n, res.why.get(n))
+        assert 0.0 < res.sigma[n][0] < TOL[n] * want  # the stated 1-sigma is finite and inside the tolerance
+    assert res.cost_after < 0.5 * res.cost_before
+    assert res.rms_after["ft"] < res.rms_before["ft"]
+
+
+def _model_doc(**constants):
+    return {"format": model_file.FORMAT, "base": {"variant": "johnny5", "sole": "rubber", "servo": "dynamixel_mid"},
+            "fit": list(constants), "constants": constants}
+
+
+def test_a_job_that_names_a_calibrated_model_loads_it_and_centres_its_worlds(tmp_path):
+    import jax
+
+    from jaxwalk import randomize as RZ
+    from jaxwalk import robot, sim
+    from tuning import job as J
+
+    doc = _model_doc(servo_knee={"value": [0.8], "sigma": [0.01], "identified": True},
+                     servo_hip={"value": [0.9], "sigma": [0.01], "identified": True},
+                     servo_ankle={"value": [1.1], "sigma": [0.02], "identified": True},
+                     trunk_mass={"value": [1.5], "sigma": [0.2], "identified": True},
+                     sole_k={"value": [1.6], "sigma": [0.5], "identified": False})
+    path = model_file.dump(doc, tmp_path / "model.yaml")
+    base = (ROOT / "tuning" / "jobs" / "quickstart.toml").read_text()
+    assert 'robot = "johnny5"' in base
+    job0 = J.loads(base)
+    named = lambda robot, extra="": base.replace('robot = "johnny5"', f'robot = "{robot}"{extra}')  # noqa: E731
+    job = J.loads(named(path))
+    assert job.robot == str(path) and job.servo == "dynamixel_mid" and job.sole == "rubber"
+    assert job.robot_sha256 == model_file.sha256_file(path)
+    assert job.fingerprint() != job0.fingerprint()
+    assert "robot_sha256" not in job0.to_dict()  # a named variant's job keeps its fingerprint
+    with pytest.raises(J.JobError, match="servo = 'spring'"):
+        J.loads(named(path, '\nservo = "spring"'))
+    with pytest.raises(J.JobError, match="robot = 'nowhere.yaml'"):
+        J.loads(named("nowhere.yaml"))
+    # the worlds: thesis model errors centred on the fitted values, the fitted spread where identified
+    cal = model_file.load(path)
+    model = robot.load_model("johnny5")
+    thesis = RZ.level_spec(model_errors="thesis")
+    (_, spec, _), = sim.calibrated_entries([("stand", thesis, 1)], cal, model)
+    m0 = float(np.sum(model.body_mass))
+    assert spec.model.mass_total == pytest.approx((m0 + 1.5 - math.sqrt(3) * 0.2, m0 + 1.5 + math.sqrt(3) * 0.2))
+    assert spec.model.sole_stiffness_scale == pytest.approx((1.6 * 0.33, 1.6 * 3.0))  # not identified: prior spread
+    draw = lambda s, n: jax.vmap(lambda k: RZ.sample_model_errors(s.model, k, model))(  # noqa: E731
+        jax.random.split(jax.random.PRNGKey(0), n))
+    w = draw(spec, 256)
+    kp = np.asarray(w.kp_scale)
+    assert np.mean(kp[:, 3]) == pytest.approx(0.8, rel=0.01) and np.mean(kp[:, 0]) == pytest.approx(0.9, rel=0.01)
+    assert np.std(kp[:, 3]) / 0.8 == pytest.approx(0.02, rel=0.2)  # the widest group's fitted 1-sigma (ankle 2/1.1 %)
+    mass = np.asarray(w.mass_total)
+    assert np.mean(mass) == pytest.approx(m0 + 1.5, abs=0.05)
+    assert np.std(mass) == pytest.approx(0.2, rel=0.15)
+    # with model errors off the worlds sit on the fitted values
+    (_, none, _), = sim.calibrated_entries([("stand", RZ.level_spec(), 1)], cal, model)
+    RZ.check_spec(spec)
+    w0 = draw(none, 4)
+    np.testing.assert_allclose(np.asarray(w0.kp_scale)[:, 3], 0.8, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(w0.mass_total), m0 + 1.5, rtol=1e-6)
+
+
+def test_calibrate_cli_refuses_bad_input_in_one_line(tmp_path, capsys, log):
+    from jaxwalk import cli
+
+    good = L.write_npz(log, tmp_path / "squat.npz")
+    cases = [(["--fit", "servo_kp,warp_drive"], "--fit 'warp_drive': unknown constant"),
+             (["--fit", "servo_knee", "--window", "0.01"], "--window 0.01: must be >= 0.05 s"),
+             (["--fit", "servo_knee", "--model", "marvin"], "--model 'marvin': expected johnny5, nominal"),
+             (["--fit", "servo_knee", "--servo", "spring"], None)]
+    for extra, msg in cases[:3]:
+        rc = cli.main(["calibrate", str(good), "--out", str(tmp_path / "out"), *extra])
+        err = capsys.readouterr().err.strip()
+        assert rc == 2 and msg in err and len(err.splitlines()) == 1, err
+    with pytest.raises(SystemExit):  # argparse: not a Dynamixel variant
+        cli.main(["calibrate", str(good), "--out", str(tmp_path / "out"), *cases[3][0]])
+    capsys.readouterr()
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, **{k: v for k, v in np.load(good).items() if not k.startswith("gyro")})
+    rc = cli.main(["calibrate", str(bad), "--fit", "servo_knee", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "bad.npz" in err and "gyro" in err and len(err.splitlines()) == 1, err
+    (tmp_path / "done").mkdir()
+    (tmp_path / "done" / "model.yaml").write_text("x: 1\n")
+    rc = cli.main(["calibrate", str(good), "--fit", "servo_knee", "--out", str(tmp_path / "done")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "already holds a calibration" in err and "--overwrite" in err
+
+
+def test_model_command_reads_a_calibrated_model(tmp_path, capsys):
+    from jaxwalk import cli
+
+    path = model_file.dump(_model_doc(trunk_mass={"value": [2.0], "sigma": [0.1], "identified": True}),
+                           tmp_path / "model.yaml")
+    rc = cli.main(["model", "--model", str(path), "--backend", "c", "--seconds", "0.3"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "trunk_mass" in out and "identified" in out
+    assert "total mass        50.500 kg" in out  # johnny5's 48.5 kg + the fitted 2.0
+    (tmp_path / "broken.yaml").write_text("format: something-else\n")
+    rc = cli.main(["model", "--model", str(tmp_path / "broken.yaml"), "--backend", "c"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "broken.yaml" in err and "format must be" in err
