@@ -282,12 +282,15 @@ def imu_site_quat(model) -> np.ndarray:
 
 
 def _yaw_free(q):
-    """``q`` with its yaw (ZYX) removed."""
-    w, x, y, z = q
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    qz = np.array([math.cos(yaw / 2), 0.0, 0.0, -math.sin(yaw / 2)])
-    out = np.asarray(quat_mul(qz, q))
-    return out / np.linalg.norm(out)
+    """``q`` (wxyz) with its yaw (ZYX) removed: ``R_z(-yaw) R``."""
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, float) / np.linalg.norm(q))
+    R = R.reshape(3, 3)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    out = np.zeros(4)
+    mujoco.mju_mat2Quat(out, (np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]]) @ R).reshape(-1))
+    return out
 
 
 def _foot_level_quat(model, qpos, weights):
@@ -513,7 +516,7 @@ def replay(prob: Problem, values: dict, w: Window, latency, quantize: bool = Fal
     n = w.q.shape[0]
     g0 = jax.lax.dynamic_index_in_dim(w.goals, MAX_LATENCY - latency, keepdims=False)
     # integrators that hold the start still: the window's hold torques minus the cascade's P part
-    qd0 = d.qvel[legs]
+    qd0 = d.qvel[vlegs]
     p_part = sp.kvp * (jnp.clip(sp.kpp * (g0 - qm0), -sp.v_lim, sp.v_lim) - qd0)
     ss = SV.servo_init(qm0, jnp)._replace(integ=jnp.clip(jnp.asarray(w.tau0, f32) - p_part, -sp.tau_lim, sp.tau_lim))
     dt = m.opt.timestep

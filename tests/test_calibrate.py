@@ -102,7 +102,7 @@ def test_three_constants_are_recovered_from_a_short_log(fitter, windows, problem
     encoder rounding in the log; the fit's servo is continuous), starting from the base values."""
     from jaxwalk import calibrate as C
 
-    truth = log.meta["truth"]
+    truth = log.meta["origin"]["truth"]  # generate_log's meta, kept by the reader as the origin
     res = C.fit(problem, windows, FIT, fitter=fitter, iters=6)
     for n in FIT:
         got, want = float(res.values[n][0]), float(truth[n][0])
