@@ -46,7 +46,7 @@ TOL = {"servo_hip": 0.05, "servo_knee": 0.05, "servo_ankle": 0.05, "sole_k": 0.1
        "gyro_bias": 0.0005, "trunk_mass": 0.5, "com_offset": 0.003, "latency": 0.0}
 RELATIVE = ("servo_hip", "servo_knee", "servo_ankle", "sole_k", "ft_scale")
 # the tests' fixture (tests/test_calibrate.py): only the three constants its fit recovers differ from the base
-FIXTURE_TRUTH = {"servo_knee": [0.80], "sole_k": [1.6], "ft_scale": [1.03]}
+FIXTURE_TRUTH = {"servo_knee": [0.80], "ft_scale": [1.03], "gyro_bias": [0.003, -0.002, 0.001]}
 FIT = "servo_kp,sole_k,ft_scale,ft_offset,gyro_bias,trunk_mass,com_offset,latency"
 
 

@@ -91,7 +91,7 @@ SIGMA = {"q": 1e-4, "ft_force": (2.0, 2.0, 3.0), "ft_torque": (0.3, 0.3, 0.1), "
          "tilt": 0.002}
 CHANNELS = ("q", "ft", "gyro", "accel", "tilt")
 ENCODER_STEP = 2.0 * math.pi / 1_003_846  # rad, the H54's present-position pulse (jaxwalk.sensors)
-ORIENTATION_NOISE_TICKS = 25  # 0.2 s: correlation of the synthetic orientation error (generate_log): assumption
+ORIENTATION_NOISE_TICKS = 50  # 0.4 s: correlation of the synthetic orientation error (generate_log): assumption
 
 
 @dataclasses.dataclass(frozen=True)

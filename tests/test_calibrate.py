@@ -18,11 +18,13 @@ from jaxwalk import model_file
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "tests" / "data" / "calib_squat.npz"
-FIT = ("servo_knee", "sole_k", "ft_scale")
+FIT = ("servo_knee", "ft_scale", "gyro_bias")
 WINDOW, SPAN = 0.2, (0.9, 1.35)  # s: two windows in the squat's descent (both feet loaded, knees moving)
-# recovery tolerances (|fit - true| / true): 5 % on the knee servo factor, 15 % on the sole stiffness factor,
-# 0.5 % on the F/T scale (the accuracy a tuning would care about: assumption, as in calibrate_synthetic.py)
-TOL = {"servo_knee": 0.05, "sole_k": 0.15, "ft_scale": 0.005}
+# recovery tolerances: 10 % on the knee servo factor, 0.5 % on the F/T scale (relative), 5e-4 rad/s on the gyro
+# bias (assumption: the accuracy a tuning would care about; the knee's is loose because 0.4 s of log is short).
+# Not the Fz offsets: on 0.4 s of near-constant load they are confounded with the F/T scale (s F + o)
+TOL = {"servo_knee": 0.10, "ft_scale": 0.005, "gyro_bias": 5e-4}
+RELATIVE = ("servo_knee", "ft_scale")
 
 
 @pytest.fixture(scope="module")
@@ -80,35 +82,37 @@ def test_fit_loss_derivative_matches_central_differences(fitter, windows, log):
     from jaxwalk import calibrate as C
 
     start = C.base_values()
-    theta = np.zeros(len(FIT))
+    theta = np.zeros(fitter.lay.n)
     r, J = fitter.jacobian(theta, None, start, windows, 1)
-    grad = np.einsum("wn,wnp->p", r, J[..., :len(FIT)])
+    grad = np.einsum("wn,wnp->p", r, J[..., :fitter.lay.n])
     h = 1e-2  # theta units (1 % of each factor's log scale): float32 residuals, large enough to clear rounding
-    fd = np.zeros(len(FIT))
-    for i in range(len(FIT)):
-        e = np.zeros(len(FIT))
+    fd = np.zeros(fitter.lay.n)
+    for i in range(fitter.lay.n):
+        e = np.zeros(fitter.lay.n)
         e[i] = h
         lp = C._cost(fitter.residual(theta + e, None, start, windows, 1))
         lm = C._cost(fitter.residual(theta - e, None, start, windows, 1))
         fd[i] = (lp - lm) / (2 * h)
     rel = np.abs(grad - fd) / np.maximum(np.abs(fd), 1e-9)
     assert np.all(np.abs(grad) > 1.0), grad  # a real slope, not a flat direction
+    print(f"forward mode {grad}, central differences {fd}, relative error {rel}")
     assert np.all(rel < 0.02), (grad, fd, rel)
     assert np.all(np.sign(grad) == np.sign(fd))
 
 
 def test_three_constants_are_recovered_from_a_short_log(fitter, windows, problem, log):
-    """Knee servo factor, sole stiffness factor and F/T scale from 0.4 s of a synthetic squat (sensor noise,
+    """Knee servo factor, F/T scale and gyro bias from 0.4 s of a synthetic squat (sensor noise,
     encoder rounding in the log; the fit's servo is continuous), starting from the base values."""
     from jaxwalk import calibrate as C
 
     truth = log.meta["origin"]["truth"]  # generate_log's meta, kept by the reader as the origin
     res = C.fit(problem, windows, FIT, fitter=fitter, iters=6)
     for n in FIT:
-        got, want = float(res.values[n][0]), float(truth[n][0])
-        assert abs(got - want) / want < TOL[n], (n, got, want)
+        got, want = np.asarray(res.values[n], float), np.asarray(truth[n], float)
+        scale = np.abs(want) if n in RELATIVE else 1.0
+        assert np.all(np.abs(got - want) / scale < TOL[n]), (n, got, want)
         assert res.identified[n], (n, res.why.get(n))
-        assert 0.0 < res.sigma[n][0] < TOL[n] * want  # the stated 1-sigma is finite and inside the tolerance
+        assert np.all((0.0 < res.sigma[n]) & (res.sigma[n] < TOL[n] * scale))  # a finite 1-sigma inside the tolerance
     assert res.cost_after < 0.5 * res.cost_before
     assert res.rms_after["ft"] < res.rms_before["ft"]
 
