@@ -98,6 +98,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fit", default=FIT)
     ap.add_argument("--window", type=float, default=0.5)
     ap.add_argument("--iters", type=int, default=10)
+    ap.add_argument("--reuse", action="store_true", help="keep bags and fits already in --out (a run split in parts)")
+    ap.add_argument("--no-combined", action="store_true", help="skip the fit of all experiments together")
     ap.add_argument("--fixture", default=None, help="only write the test fixture (a short squat NPZ) to this path")
     args = ap.parse_args(argv)
     from jaxwalk import cli  # the application's entry point: the script runs jaxwalk calibrate in-process
@@ -119,18 +121,26 @@ def main(argv=None) -> int:
     names = args.experiments.split(",")
     bags, walls, rows = {}, {}, {}
     for name in names:
+        if args.reuse and (out / f"{name}.bag").exists():
+            bags[name] = out / f"{name}.bag"
+            continue
         t0 = time.perf_counter()
         log = C.generate_log(prob, truth, experiment_goals(name), noise_seed=hash(name) % 1000)
         bags[name] = L.write_bag(log, out / f"{name}.bag", overwrite=True)
         print(f"{name}: {len(log)} ticks -> {bags[name]} ({time.perf_counter() - t0:.1f} s)", flush=True)
-    runs = [(n, [bags[n]]) for n in names] + ([("all", [bags[n] for n in names])] if len(names) > 1 else [])
+    runs = [(n, [bags[n]]) for n in names] + ([("all", [bags[n] for n in names])]
+                                              if len(names) > 1 and not args.no_combined else [])
     for label, paths in runs:
-        t0 = time.perf_counter()
-        rc = cli.main(["calibrate", *map(str, paths), "--model", "johnny5", "--fit", args.fit, "--out", str(out / label),
-                       "--window", str(args.window), "--span", f"{SETTLE}:{DURATION}", "--iters", str(args.iters),
-                       "--overwrite"])
-        walls[label] = time.perf_counter() - t0
-        assert rc == 0, rc
+        if args.reuse and (out / label / "model.yaml").exists():
+            doc = model_file.load(out / label / "model.yaml").doc
+            walls[label] = float(doc["settings"]["wall_s"])
+        else:
+            t0 = time.perf_counter()
+            rc = cli.main(["calibrate", *map(str, paths), "--model", "johnny5", "--fit", args.fit, "--out",
+                           str(out / label), "--window", str(args.window), "--span", f"{SETTLE}:{DURATION}", "--iters",
+                           str(args.iters), "--overwrite"])
+            walls[label] = time.perf_counter() - t0
+            assert rc == 0, rc
         cal = model_file.load(out / label / "model.yaml")
         rows[label] = {n: {"value": cal.value(n), "sigma": cal.sigma(n), "identified": cal.identified(n) or
                            (n == "latency" and bool(cal.constants[n]["identified"]))} for n in cal.constants}
@@ -152,7 +162,9 @@ def main(argv=None) -> int:
                          f"{'yes' if d['identified'] else 'no'})")
         lines.append(f"| {n} | {' '.join(f'{v:g}' for v in TRUTH[n])} | {' '.join(f'{v:g}' for v in base[n])} | "
                      f"{TOL[n]:g}{' rel' if n in RELATIVE else ''} | " + " | ".join(cells) + " |")
-    lines += ["", "wall time per calibrate call [s]: " + ", ".join(f"{k} {v:.0f}" for k, v in walls.items())]
+    iters = {r: model_file.load(out / r / "model.yaml").doc["settings"]["iterations"] for r in rows}
+    lines += ["", "wall time per calibrate call [s] (LM iterations): " +
+              ", ".join(f"{k} {v:.0f} ({iters[k]})" for k, v in walls.items())]
     text = "\n".join(lines)
     print(text)
     (out / "table.md").write_text(text + "\n")
