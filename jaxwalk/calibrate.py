@@ -80,6 +80,7 @@ from jaxwalk.rotation import quat_conj, quat_mul, quat_to_mat, quat_to_roll_pitc
 DT = sim.DT
 MAX_LATENCY = 3  # ticks: the latency grid 0..3 (24 ms; the ROBOTIS framework's is 1, jaxwalk.servo)
 BURN_IN = 0.04  # s at the start of every window left out of the residual (the soles' hinges settle): assumption
+CORR_MAX = 0.95  # |correlation| of two constants' estimates above which neither counts as identified: assumption
 SV_RATIO = 1e-3  # singular value / largest below which a direction counts as not identified: assumption
 # Joint groups of the servo loop gains (LEG_JOINTS order r hip_y hip_r hip_p kn_p an_p an_r, then l)
 GROUPS = {"hip": (0, 1, 2, 6, 7, 8), "knee": (3, 9), "ankle": (4, 5, 10, 11)}
@@ -834,14 +835,23 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
         svals = [float(x) for x in S]
         weak = [Vt[i] for i in range(len(S)) if S[i] < SV_RATIO * S[0]]
         sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        corr = cov / np.maximum(np.outer(sd, sd), 1e-300)
+        owner = np.concatenate([[n] * (sl.stop - sl.start) for n, sl in zip(lay.names, lay.slices)])
         for n, sl in zip(lay.names, lay.slices):
             c = CONSTANTS[n]
             dv = values[n] * c.scale if c.transform == "log" else np.full(c.size, c.scale)
             sigma[n] = np.abs(dv) * sd[sl]
             rel = sigma[n] / np.maximum(np.abs(values[n]), 1e-300) if c.transform == "log" else sigma[n]
             conf = [float(np.max(np.abs(v[sl]))) > 0.5 for v in weak]
-            identified[n] = not (bool(np.any(rel > c.tol)) or any(conf) or not np.all(np.isfinite(sigma[n])))
-            if not identified[n]:
+            others = owner != n
+            rho = np.abs(corr[sl][:, others]) if np.any(others) else np.zeros((1, 1))
+            partner = owner[others][np.unravel_index(np.argmax(rho), rho.shape)[1]] if np.any(others) else ""
+            correlated = bool(np.max(rho) > CORR_MAX)
+            identified[n] = not (bool(np.any(rel > c.tol)) or any(conf) or correlated
+                                 or not np.all(np.isfinite(sigma[n])))
+            if correlated and not (np.any(rel > c.tol) or any(conf)):
+                why[n] = f"confounded with {partner} (|correlation| {np.max(rho):.3f} > {CORR_MAX:g})"
+            elif not identified[n]:
                 why[n] = (f"in a direction with singular value < {SV_RATIO:g} of the largest" if any(conf)
                           else f"1-sigma {np.array2string(rel, precision=3)}{' (relative)' if c.transform == 'log' else ' ' + c.unit}"
                           f" above the threshold {c.tol:g}")
