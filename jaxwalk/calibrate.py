@@ -80,6 +80,7 @@ from jaxwalk.rotation import quat_conj, quat_mul, quat_to_mat, quat_to_roll_pitc
 DT = sim.DT
 MAX_LATENCY = 3  # ticks: the latency grid 0..3 (24 ms; the ROBOTIS framework's is 1, jaxwalk.servo)
 BURN_IN = 0.04  # s at the start of every window left out of the residual (the soles' hinges settle): assumption
+LATENCY_MARGIN = 0.05  # relative cost margin of the best latency over the next best (the stand's grid is flat): assumption
 CORR_MAX = 0.95  # |correlation| of two constants' estimates above which neither counts as identified: assumption
 SV_RATIO = 1e-3  # singular value / largest below which a direction counts as not identified: assumption
 # Joint groups of the servo loop gains (LEG_JOINTS order r hip_y hip_r hip_p kn_p an_p an_r, then l)
@@ -857,11 +858,11 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
                           f" above the threshold {c.tol:g}")
     if "latency" in fit_names:
         srt = sorted(lat_costs.values())
-        # identified when the best tick beats the next by more than one unit of cost per window: assumption
-        identified["latency"] = len(srt) > 1 and srt[1] - srt[0] > nw
+        # identified when the best tick's cost is LATENCY_MARGIN below the next best's: assumption
+        identified["latency"] = len(srt) > 1 and srt[1] - srt[0] > LATENCY_MARGIN * srt[0]
         sigma["latency"] = np.array([0.0 if identified["latency"] else float("nan")])
         if not identified["latency"]:
-            why["latency"] = "the latency grid's costs differ by less than one per window"
+            why["latency"] = f"the latency grid's best cost is less than {LATENCY_MARGIN:.0%} below the next"
     nuis = [(np.asarray(a) * NUISANCE_SCALE).tolist() for a in nus] if k else []
     return Fit(fit=fit_names, values=values, start=start, sigma=sigma, identified=identified, why=why,
                rms_before=_rms(res0), rms_after=_rms(res1), rms_si_before=_rms_si(res0), rms_si_after=_rms_si(res1),
