@@ -75,7 +75,7 @@ from jaxwalk import model_file, robot, sim
 from jaxwalk import randomize as RZ
 from jaxwalk import servo as SV
 from jaxwalk.logs import RobotLog
-from jaxwalk.rotation import quat_conj, quat_mul, quat_to_mat, quat_to_roll_pitch
+from jaxwalk.rotation import quat_conj, quat_from_rotvec, quat_mul, quat_to_mat, quat_to_roll_pitch
 
 DT = sim.DT
 MAX_LATENCY = 3  # ticks: the latency grid 0..3 (24 ms; the ROBOTIS framework's is 1, jaxwalk.servo)
@@ -915,19 +915,12 @@ def generate_log(prob: Problem, values: dict, goals: np.ndarray, noise_seed: int
     k = ORIENTATION_NOISE_TICKS
     rv = noise * SIGMA["tilt"] * math.sqrt(k) * rng.standard_normal((T + k - 1, 3))
     rv = np.stack([np.convolve(rv[:, i], np.ones(k) / k, mode="valid") for i in range(3)], -1)
-    quat = np.stack([np.asarray(quat_mul(qq, _rotvec_quat(v))) for qq, v in zip(quat, rv)])
+    quat = np.stack([np.asarray(quat_mul(qq, quat_from_rotvec(np.asarray(v, float)))) for qq, v in zip(quat, rv)])
     qm = res * np.round(q / res)
     dq = np.gradient(qm, DT, axis=0)
     t = np.arange(T) * DT
     return RobotLog(t=t, q_goal=goals, q_present=qm, dq_present=dq, ft_right=ft[:, 0], ft_left=ft[:, 1],
                     imu_quat=quat, gyro=gyro, accel=acc, meta={"t0_ns": int(t0_ns), "source": "jaxwalk.calibrate.generate_log"})
-
-
-def _rotvec_quat(v):
-    a = float(np.linalg.norm(v))
-    if a < 1e-15:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.r_[math.cos(a / 2), math.sin(a / 2) * np.asarray(v) / a]
 
 
 # ------------------------------------------------------------------------------------ model file and report

@@ -191,6 +191,9 @@ ALLOWED = {
     ("jaxwalk/replay.py", "_wxyz_to_xyzw"): "component order for rerun, no maths",
     ("jaxwalk/terrain.py", "_identity_quats"): "a constant (1, 0, 0, 0) per box",
     ("jaxwalk/gait/footsteps.py", "_rot_z"): "a planar rotation of (x, y) by the yaw, not the 3x3 Rz",
+    ("jaxwalk/calibrate.py", "imu_site_quat"): "reads the imu site's mounting from the MjModel, no maths",
+    ("jaxwalk/calibrate.py", "_foot_level_quat"): "leg kinematics in MuJoCo C (mj_kinematics), the maths by "
+                                                   "rotation.quat_conj and mujoco's mju_* functions",
 }
 
 
