@@ -27,7 +27,7 @@ from jaxwalk import params as P
 from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk.distributed import DistributedError
-from jaxwalk.types import CONTROLLERS, NOISE_LEVELS, PHYSICS, GaitVariant
+from jaxwalk.types import AUTO_PHYSICS, CONTROLLERS, NOISE_LEVELS, PHYSICS, GaitVariant, resolve_physics
 from tuning.job import JobError
 from tuning.runner import ResumeError, main_tune, render_replay, run_params
 
@@ -218,8 +218,8 @@ def _cmd_simulate(args) -> int:
     if args.scenario not in SC.SCENARIOS:  # every check before anything heavy
         raise UserError(f"unknown scenario {args.scenario!r}; expected one of {', '.join(SC.SCENARIOS)} "
                         "(jaxwalk scenarios)")
-    if args.physics not in PHYSICS:
-        raise UserError(f"--physics {args.physics!r}: expected one of {', '.join(PHYSICS)}")
+    if args.physics not in PHYSICS + (AUTO_PHYSICS,):
+        raise UserError(f"--physics {args.physics!r}: expected one of {', '.join(PHYSICS + (AUTO_PHYSICS,))}")
     if args.batch < 1:
         raise UserError(f"--batch {args.batch}: must be >= 1")
     if args.chunk is not None and args.chunk < 1:
@@ -245,6 +245,8 @@ def _cmd_simulate(args) -> int:
             print(f"note: {args.gains} holds gains for the {loaded.kind!r} controller, simulated with "
                   f"--controller {args.controller}", flush=True)
     from jaxwalk import sim  # the boundary (see the imports): JAX once the arguments are checked
+
+    args.physics = resolve_physics(args.physics)
 
     def progress(done, total):
         print(f"  simulated {done}/{total} rollouts", flush=True)
@@ -519,8 +521,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="foot sole: rubber (compliant pitch/roll, default) or rigid (the old sole)")
     p.add_argument("--model", default=None, metavar="MODEL.yaml",
                    help="a calibrated model file (jaxwalk calibrate): its base model, the worlds centred on its fit")
-    p.add_argument("--physics", default="jax", metavar="|".join(PHYSICS),
-                   help="MJX physics backend: jax (default) or warp (MuJoCo Warp, needs warp-lang)")
+    p.add_argument("--physics", default=AUTO_PHYSICS, metavar="|".join(PHYSICS + (AUTO_PHYSICS,)),
+                   help="MJX physics backend: jax, warp (MuJoCo Warp, needs warp-lang) or auto (default: warp on a "
+                   "GPU with warp-lang, else jax)")
     p.add_argument("--gait", default=None, choices=[v.value for v in GaitVariant],
                    help="GPG variant (default: robotis for the robotis controller, thesis otherwise)")
     p.add_argument("--batch", type=int, default=1)
@@ -551,8 +554,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "(a finished run: says so and re-does nothing)")
     p.add_argument("--redo-heldout", action="store_true",
                    help="with --resume on a finished run: redo the held-out comparison, export and replay")
-    p.add_argument("--physics", default=None, metavar="|".join(PHYSICS),
-                   help="MJX physics backend, overriding the job's physics (jax | warp; gradient jobs need jax)")
+    p.add_argument("--physics", default=None, metavar="|".join(PHYSICS + (AUTO_PHYSICS,)),
+                   help="MJX physics backend, overriding the job's physics (jax | warp | auto; gradient jobs need jax)")
     p.add_argument("--evaluator", default="sim", choices=("sim", "analytic"),
                    help="sim: closed-loop MJX (jaxwalk.sim.evaluate); analytic: cheap stand-in to debug a job")
     p.add_argument("--progress", default="auto", choices=("auto", "rich", "plain", "none"))

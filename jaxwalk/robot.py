@@ -160,12 +160,22 @@ def put_model(model, physics: str = "jax"):
     numbers") are hit by design and MuJoCo Warp would print a warning every step, so their two
     ``warn_overflow`` bits are cleared; the capacity warnings (contacts, constraints) stay on.
     Randomised fields need no ``batch_sizes``: a field that ``jax.vmap`` batches reaches the Warp
-    kernels with its batch axis through MJX's custom vmap rule (``mujoco/mjx/warp/ffi.py``)."""
+    kernels with its batch axis through MJX's custom vmap rule (``mujoco/mjx/warp/ffi.py``).
+    ``JAXWALK_WARP_GRAPH_MODE`` (NONE, WARP, WARP_STAGED, WARP_STAGED_EX) picks Warp's CUDA-graph capture,
+    default MJX's (WARP); on an H100 NONE made a 4096 x 10 s generation 6x slower (README)."""
     import jax  # JAX boundary: jaxwalk.robot loads no JAX (replay, tuning and terrain import it)
     from mujoco import mjx
 
     physics = check_physics(physics)
-    mx = mjx.put_model(model, device=jax.local_devices()[0], impl=physics.value)
+    kw = {}
+    gm = os.environ.get("JAXWALK_WARP_GRAPH_MODE")  # Warp's CUDA graph capture: NONE|WARP|WARP_STAGED|WARP_STAGED_EX
+    if physics == Physics.WARP and gm:
+        import warp as wp  # optional: only where Warp's graph mode is asked for
+
+        if gm not in wp.JaxCallableGraphMode.__members__:
+            raise ValueError(f"JAXWALK_WARP_GRAPH_MODE={gm!r}: expected one of {', '.join(wp.JaxCallableGraphMode.__members__)}")
+        kw["graph_mode"] = wp.JaxCallableGraphMode[gm]
+    mx = mjx.put_model(model, device=jax.local_devices()[0], impl=physics.value, **kw)
     if physics == Physics.WARP:
         # Warp only: mujoco_warp's OverflowType (imported only where the Warp backend is asked for)
         from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType

@@ -136,6 +136,33 @@ NOISE_LEVELS = tuple(n.value for n in Noise)  # ("none", "thesis")
 PHYSICS = tuple(p.value for p in Physics)  # ("jax", "warp")
 
 
+AUTO_PHYSICS = "auto"  # job / CLI default: warp on a GPU where warp-lang is installed (not for gradients), else jax
+
+
+def default_physics(gradient: bool = False) -> str:
+    """The backend ``physics = "auto"`` stands for: ``"warp"`` where JAX's default backend is a GPU and
+    warp-lang is installed, unless the work needs gradients; ``"jax"`` otherwise (CPU: the tests, CI).
+    Why: on one H100, one 4096 x 10 s closed-loop generation took 7.5 s on Warp and 21.5 s on JAX in the same
+    call (``experiments/results/bench_warp_h100/``; README "Physics backend")."""
+    import importlib.util  # only here: jaxwalk.types is imported by the NumPy runtime
+
+    if gradient or importlib.util.find_spec("warp") is None:
+        return Physics.JAX.value
+    import jax  # JAX boundary: jaxwalk.types loads no JAX (the NumPy runtime imports it)
+
+    return Physics.WARP.value if jax.default_backend() == "gpu" else Physics.JAX.value
+
+
+def resolve_physics(physics, gradient: bool = False) -> str:
+    """``physics`` (``"jax"``, ``"warp"`` or ``"auto"``) as a backend name; ``"auto"``: :func:`default_physics`.
+    A ``ValueError`` of one line naming it and the choices otherwise."""
+    if physics == AUTO_PHYSICS:
+        return default_physics(gradient)
+    if physics not in PHYSICS:
+        raise ValueError(f"physics={physics!r}: expected one of {', '.join(PHYSICS + (AUTO_PHYSICS,))}")
+    return physics
+
+
 def check_physics(physics) -> Physics:
     """``physics`` as a :class:`Physics`; a ``ValueError`` of one line naming it and the choices otherwise."""
     if physics not in PHYSICS:

@@ -89,11 +89,11 @@ def test_simulate_bad_numbers_and_unwritable_outputs(no_sim, capsys, tmp_path):
 def test_unknown_physics_backend_is_one_line(no_sim, capsys, tmp_path):
     """--physics (issue 20): an unknown backend is refused with the value and the choices, exit status 2."""
     assert cli.main(["simulate", "stand", "--physics", "bullet"]) == 2
-    assert _one_line_error(capsys).endswith("--physics 'bullet': expected one of jax, warp")
+    assert _one_line_error(capsys).endswith("--physics 'bullet': expected one of jax, warp, auto")
     quick = ROOT / "tuning" / "jobs" / "quickstart.toml"
     assert cli.main(["tune", str(quick), "--out", str(tmp_path / "q"), "--evaluator", "analytic",
                      "--physics", "bullet"]) == 2
-    assert "--physics 'bullet': expected one of jax, warp" in _one_line_error(capsys, "jaxwalk tune: ")
+    assert "--physics 'bullet': expected one of jax, warp, auto" in _one_line_error(capsys, "jaxwalk tune: ")
     assert not (tmp_path / "q").exists()
 
 

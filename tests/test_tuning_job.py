@@ -175,14 +175,37 @@ def test_physics_backend_setting():
     warp = J.loads('physics = "warp"\n' + BASE)
     assert warp.physics == "warp" and warp.fingerprint() != job.fingerprint()
     assert J.with_physics(job, "warp").fingerprint() == warp.fingerprint()
-    with pytest.raises(J.JobError, match=r"physics = 'bullet' is not allowed; expected one of \['jax', 'warp'\]"):
+    with pytest.raises(J.JobError, match=r"physics = 'bullet' is not allowed; expected one of \['jax', 'warp', 'auto'\]"):
         J.loads('physics = "bullet"\n' + BASE)
     grad = BASE.replace("[objective]", '[optimizer]\nkind = "gradient"\n[objective]')
     assert J.loads(grad).physics == "jax"
     with pytest.raises(J.JobError, match=r"physics = 'warp' with optimizer\.kind = 'gradient': gradients need physics = 'jax'"):
         J.loads('physics = "warp"\n' + grad)
-    for bad, msg in (("bullet", r"^--physics 'bullet': expected one of jax, warp$"),
+    for bad, msg in (("bullet", r"^--physics 'bullet': expected one of jax, warp, auto$"),
                      ("warp", r"^--physics warp with optimizer\.kind = 'gradient'")):
         with pytest.raises(J.JobError, match=msg) as e:
             J.with_physics(J.loads(grad), bad)
         assert "\n" not in str(e.value)
+
+
+def test_physics_auto_is_warp_on_a_gpu_only(monkeypatch):
+    """``physics = "auto"`` (the default, issue 20): jax on this CPU (fingerprints of older runs unchanged);
+    warp where JAX's default backend is a GPU and warp-lang is installed, but jax for a gradient job there."""
+    import importlib.util
+
+    import jax
+
+    from jaxwalk import types as JT
+
+    assert J.loads(BASE).physics == "jax" == J.loads('physics = "auto"\n' + BASE).physics
+    assert importlib.util.find_spec("warp") is not None  # a dependency (pyproject)
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    grad = BASE.replace("[objective]", '[optimizer]\nkind = "gradient"\n[objective]')
+    assert J.loads(BASE).physics == "warp" and J.loads(grad).physics == "jax"
+    assert J.with_physics(J.loads('physics = "jax"\n' + BASE), "auto").physics == "warp"
+    assert JT.resolve_physics("auto") == "warp" and JT.resolve_physics("auto", gradient=True) == "jax"
+    assert JT.resolve_physics("jax") == "jax"
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None)  # no warp-lang on this GPU box
+    assert JT.resolve_physics("auto") == "jax"
+    with pytest.raises(ValueError, match=r"^physics='bullet': expected one of jax, warp, auto$"):
+        JT.resolve_physics("bullet")

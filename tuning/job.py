@@ -28,7 +28,7 @@ from jaxwalk.limits import effective_path, export_range
 from jaxwalk.model_file import ModelFileError, is_model_file
 from jaxwalk.model_file import load as load_model_file
 from jaxwalk.servo import DEFAULT_SERVO, SERVO_MODELS
-from jaxwalk.types import PHYSICS, Controller
+from jaxwalk.types import AUTO_PHYSICS, PHYSICS, Controller, default_physics
 from tuning import scenarios as MIX
 
 CONTROLLERS = (Controller.ROBOTIS.value, Controller.THESIS.value)  # the controllers a job tunes
@@ -176,7 +176,8 @@ robot = "johnny5" | "nominal" | "DIR/model.yaml"   # MJCF variant (default johnn
                                    # and servo, the model randomisation centred on the fitted values
 servo = "spring" | "dynamixel" | "dynamixel_mid" | "dynamixel_soft"   # leg servo (default dynamixel_mid; gradient jobs spring)
 sole = "rubber" | "rigid"          # foot sole (default rubber: compliant pitch/roll; rigid = the old sole)
-physics = "jax" | "warp"           # MJX backend (default jax; warp = MuJoCo Warp, no gradients; jaxwalk tune --physics)
+physics = "auto" | "jax" | "warp"  # MJX backend (default auto: warp on a GPU with warp-lang, else jax; gradient
+                                   # jobs jax; warp = MuJoCo Warp, no gradients; jaxwalk tune --physics)
 seed = int >= 0                    # every generation's key = fold_in(fold_in(key(seed), 0), generation)
 dtype = "float32" | "float64"      # dtype of the Params handed to the evaluator
 
@@ -505,7 +506,7 @@ def job_from_dict(d: dict) -> Job:
         if servo_given and servo != cal.servo:
             r.err(f"servo = {servo!r}: the model file {robot} was calibrated with servo {cal.servo!r}")
         sole, servo = cal.sole, cal.servo
-    physics = r.get(d, "physics", "", str, "jax", choices=PHYSICS)
+    physics = r.get(d, "physics", "", str, AUTO_PHYSICS, choices=PHYSICS + (AUTO_PHYSICS,))
     seed = r.get(d, "seed", "", int, 0, lo=0, hi=2**31 - 1)
     dtype = r.get(d, "dtype", "", str, "float32", choices=DTYPES)
     search = _search(r, r.array_of_tables(d, "search", "search", required=True), preset)
@@ -520,6 +521,8 @@ def job_from_dict(d: dict) -> Job:
     if servo != "spring" and optimizer.kind == "gradient":
         r.err(f"servo = {servo!r} with optimizer.kind = 'gradient': gradients need servo = 'spring' (the Dynamixel "
               "encoder quantisation has zero derivative)")
+    if physics == AUTO_PHYSICS:  # the default: warp on a GPU with warp-lang, jax for gradients and on CPU
+        physics = default_physics(optimizer.kind == "gradient")
     if physics_error(physics, optimizer.kind):
         r.err(physics_error(physics, optimizer.kind))
     if r.errors:
@@ -542,8 +545,10 @@ def physics_error(physics, optimizer_kind: str):
 def with_physics(job: Job, physics: str) -> Job:
     """``job`` on another MJX backend (``jaxwalk tune --physics``); :class:`JobError` of one line for an
     unknown name or a gradient job on Warp."""
-    if physics not in PHYSICS:
-        raise JobError(f"--physics {physics!r}: expected one of {', '.join(PHYSICS)}")
+    if physics not in PHYSICS + (AUTO_PHYSICS,):
+        raise JobError(f"--physics {physics!r}: expected one of {', '.join(PHYSICS + (AUTO_PHYSICS,))}")
+    if physics == AUTO_PHYSICS:
+        physics = default_physics(job.optimizer.kind == "gradient")
     err = physics_error(physics, job.optimizer.kind)
     if err:
         raise JobError(err.replace("physics = 'warp'", "--physics warp", 1))
