@@ -41,6 +41,7 @@ from jaxwalk import params as P
 from jaxwalk import scenarios as SC
 from jaxwalk import servo as SV
 from jaxwalk import terrain as T
+from jaxwalk.autodiff import reverse_mode_solver
 from jaxwalk.balance import startup as su
 from jaxwalk.distributed import barrier
 from jaxwalk.metrics import (
@@ -704,7 +705,8 @@ def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0)
     cfg_s = dataclasses.replace(cfg, n_ticks=min(cfg.n_ticks, int(round(horizon_s / DT))), startup=0.0)
     R = int(scen.z0.shape[0])
     p = broadcast_params(params, R)
-    out, _ = jax.vmap(lambda pp, s: rollout(pp, s, None, cfg_s, mx))(p, scen)
+    with reverse_mode_solver(int(mx.opt.iterations)):  # jax.grad passes MJX's Newton solve (jaxwalk.autodiff)
+        out, _ = jax.vmap(lambda pp, s: rollout(pp, s, None, cfg_s, mx))(p, scen)
     return jnp.mean(out.cob_rms_error ** 2 + out.max_tilt ** 2)
 
 
