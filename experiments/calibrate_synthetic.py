@@ -14,7 +14,8 @@ of safe experiments the thesis ran (leg IK of a CoB trajectory, feet fixed):
 
 Not here: the held push (its force is not measured, so an open-loop replay cannot include it: keep pushes
 out of the windows, ``--span``) and the default gait (swing phases: windows need a foot on the ground; not
-run in this session). Usage: ``python experiments/calibrate_synthetic.py [--out DIR] [--fixture PATH]``.
+run in this session). Usage: ``python experiments/calibrate_synthetic.py [--out DIR] [--fixture PATH]
+[--experiments squat --bags-only]`` (the bags only: ``experiments/calibrate_end_to_end.py``'s first step).
 """
 
 from __future__ import annotations
@@ -101,6 +102,7 @@ def main(argv=None) -> int:
     ap.add_argument("--reuse", action="store_true", help="keep bags and fits already in --out (a run split in parts)")
     ap.add_argument("--no-combined", action="store_true", help="skip the fit of all experiments together")
     ap.add_argument("--fixture", default=None, help="only write the test fixture (a short squat NPZ) to this path")
+    ap.add_argument("--bags-only", action="store_true", help="only write the experiments' bags into --out (no fit)")
     args = ap.parse_args(argv)
     from jaxwalk import cli  # the application's entry point: the script runs jaxwalk calibrate in-process
 
@@ -128,6 +130,8 @@ def main(argv=None) -> int:
         log = C.generate_log(prob, truth, experiment_goals(name), noise_seed=hash(name) % 1000)
         bags[name] = L.write_bag(log, out / f"{name}.bag", overwrite=True)
         print(f"{name}: {len(log)} ticks -> {bags[name]} ({time.perf_counter() - t0:.1f} s)", flush=True)
+    if args.bags_only:
+        return 0
     runs = [(n, [bags[n]]) for n in names] + ([("all", [bags[n] for n in names])]
                                               if len(names) > 1 and not args.no_combined else [])
     for label, paths in runs:
