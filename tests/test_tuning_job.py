@@ -28,7 +28,7 @@ metric = "success_rate"
 
 
 def test_example_jobs_parse():
-    for name in ("quickstart", "robotis_default_gait", "thesis_stairs", "stairs_gait_options"):
+    for name in ("quickstart", "robotis_default_gait", "thesis_stairs", "stairs_gait_options", "stairs_4096"):
         job = J.load(JOBS / f"{name}.toml")
         assert job.name == name
         for s in job.search:
@@ -36,6 +36,9 @@ def test_example_jobs_parse():
             assert meta.lower <= s.lower < s.upper <= meta.upper
     q = J.load(JOBS / "quickstart.toml")
     assert len(q.search) == 2 and q.optimizer.population == 8 and q.optimizer.generations == 4
+    big = J.load(JOBS / "stairs_4096.toml")  # issue 20's measured search: 100 generations of 4096 rollouts
+    assert big.generation_batch == 4096 and big.optimizer.generations == 100
+    assert [s.path for s in big.search] == [s.path for s in J.load(JOBS / "stairs_gait_options.toml").search]
 
 
 def test_defaults_and_fingerprint():
