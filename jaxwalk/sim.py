@@ -643,7 +643,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     that gives them, :func:`rollout_entries`; R rollouts, scenario-major); ``key``: the worlds' key (the
     same key gives every candidate the same R worlds: common random numbers). Returns an
     :class:`Outcome` of (P, R) arrays. ``differentiable=True``: ``params_batch`` is one Params
-    (no candidate axis) and the result a scalar short-horizon loss (see :func:`short_horizon_loss`).
+    (no candidate axis) and the result a scalar loss of the push response (see :func:`event_loss`).
 
     ``chunk``: rollouts per device call. The P*R rollouts run in calls of exactly ``chunk``
     (the last one padded with copies of the last rollout, dropped afterwards), so every call has
@@ -668,7 +668,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
         raise ValueError(f"servo={servo!r}: gradient evaluation needs servo='spring' (the Dynamixel encoder "
                          "quantisation has zero derivative)")
     if differentiable:
-        return short_horizon_loss(params_batch, scen, cfg, mx)
+        return event_loss(params_batch, scen, cfg, mx)
     P = int(np.shape(jax.tree.leaves(params_batch)[0])[0])
     R = int(scen.z0.shape[0])
     flat_p = jax.tree.map(lambda x: jnp.repeat(jnp.asarray(x, jnp.float32), R, axis=0), params_batch)
@@ -695,19 +695,69 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
     return jax.tree.map(lambda x: np.asarray(x).reshape((P, R) + np.shape(x)[1:]), out)
 
 
-def short_horizon_loss(params, scen, cfg: SimConfig, mx, horizon_s: float = 1.0):
-    """Differentiable loss of one parameter set over the first ``horizon_s`` of every rollout:
-    mean CoB tracking error squared [m^2] + pelvis tilt squared [rad^2] (smooth surrogate of
-    push recovery). Gradients flow through MJX physics (``jax.grad``)."""
-    # gains on at t = 0 (updating_duration 0): a window after the 2 s stand would only see the stand
+EVENT_PRE_S = 0.2  # s before an event whose mean deviation is the loss's baseline (assumption: longer than a tick, shorter than a push gap)
+EVENT_RECOVERY_S = 1.0  # s after the last push's end that the loss still counts (assumption: the recovery of a stand push, Fig. 6.16)
+
+
+def event_windows(pushes, plan_ticks: int, pre_s: float = EVENT_PRE_S, recovery_s: float = EVENT_RECOVERY_S):
+    """The gradient loss's windows from the rollouts' push records (``randomize.Pushes``, leaves (R, MAX_PUSHES)),
+    in plan time with the gains on at t = 0. A rollout with a push (force > 0): baseline ``[t1 - pre_s, t1)``
+    before its first push ``t1``, loss window ``[t1, t_end + recovery_s)`` after its last push's end ``t_end``.
+    A rollout without one: baseline ``[0, pre_s)``, window ``[pre_s, pre_s + recovery_s)``. Returns NumPy
+    ``(a, t1, b)`` of shape (R,) [s] and the static tick count (the last window's end, at most ``plan_ticks``)."""
+    t = np.asarray(pushes.t, np.float64)
+    on = np.linalg.norm(np.asarray(pushes.force, np.float64), axis=-1) > 0.0
+    has = on.any(axis=1)
+    t1 = np.where(has, np.min(np.where(on, t, np.inf), axis=1), pre_s)
+    t_end = np.where(has, np.max(np.where(on, t + np.asarray(pushes.duration, np.float64), -np.inf), axis=1), pre_s)
+    a, b = np.maximum(t1 - pre_s, 0.0), t_end + recovery_s
+    n_ticks = int(min(plan_ticks, int(np.ceil(np.max(b) / DT))))
+    return a, t1, b, n_ticks
+
+
+def event_loss(params, scen, cfg: SimConfig, mx, pre_s: float = EVENT_PRE_S, recovery_s: float = EVENT_RECOVERY_S):
+    r"""Differentiable loss of one parameter set: the response to the rollouts' pushes (the gradient mode's loss).
+
+    Gains on at t = 0 (no start-up: the 2 s stand would only add ticks before the events). Per rollout, with the
+    windows of :func:`event_windows` (baseline :math:`B = [t_1 - 0.2\,\mathrm{s}, t_1)`, window
+    :math:`W = [t_1, t_{end} + 1\,\mathrm{s})`), the CoB tracking error :math:`e_k = c_k - c^{ref}_k` (true CoB
+    minus the reference, plan frame, m) and the pelvis roll/pitch :math:`\theta_k` (rad):
+
+    .. math::
+        L_r = \frac{1}{|W|}\sum_{k \in W} \bigl|e_k - \bar e_B\bigr|^2 + \bigl|\theta_k - \bar\theta_B\bigr|^2,
+        \qquad L = \operatorname{mean}_r L_r \quad [\mathrm{m^2} + \mathrm{rad^2}]
+
+    The baseline means :math:`\bar e_B, \bar\theta_B` remove the constant offsets (the standing tracking error,
+    the manual CoB offset, a tilted stance) so that :math:`L` measures the push response only, and the horizon
+    ends ``recovery_s`` after the last push, so the loss covers its events. Gradients flow through MJX physics
+    (``jax.grad``, :func:`jaxwalk.autodiff.reverse_mode_solver`). A scenario without pushes gets the windows of
+    :func:`event_windows` (the settling after t = 0.2 s)."""
     if cfg.physics != Physics.JAX:
         raise ValueError(f"physics={cfg.physics.value!r}: gradients need physics='jax' (MJX-Warp has no derivatives)")
-    cfg_s = dataclasses.replace(cfg, n_ticks=min(cfg.n_ticks, int(round(horizon_s / DT))), startup=0.0)
+    a, t1, b, n_ticks = event_windows(scen.world.pushes, cfg.n_ticks, pre_s, recovery_s)
+    cfg_s = dataclasses.replace(cfg, n_ticks=n_ticks, startup=0.0, log=True)
     R = int(scen.z0.shape[0])
     p = broadcast_params(params, R)
     with reverse_mode_solver(int(mx.opt.iterations)):  # jax.grad passes MJX's Newton solve (jaxwalk.autodiff)
-        out, _ = jax.vmap(lambda pp, s: rollout(pp, s, None, cfg_s, mx))(p, scen)
-    return jnp.mean(out.cob_rms_error ** 2 + out.max_tilt ** 2)
+        _, log = jax.vmap(lambda pp, s: rollout(pp, s, None, cfg_s, mx))(p, scen)
+    e = log.cob - log.ref.cob_pos  # (R, T, 3)
+    th = jnp.stack(quat_to_roll_pitch(log.qpos[..., 3:7]), axis=-1)  # (R, T, 2)
+    return jnp.mean(event_response(e, th, a, t1, b))
+
+
+def event_response(e, th, a, t1, b):
+    """Per rollout, :func:`event_loss`'s :math:`L_r` from the CoB error ``e`` (R, T, 3) [m] and roll/pitch ``th``
+    (R, T, 2) [rad] at ticks ``k DT``, baseline ``[a, t1)``, window ``[t1, b)`` (NumPy (R,) [s])."""
+    e, th = jnp.asarray(e), jnp.asarray(th)
+    tk = (np.arange(e.shape[1]) * DT)[None]  # (1, T)
+    base = jnp.asarray((tk >= a[:, None]) & (tk < t1[:, None]), e.dtype)  # (R, T)
+    win = jnp.asarray((tk >= t1[:, None]) & (tk < b[:, None]), e.dtype)
+
+    def dev2(x):
+        mean_b = jnp.sum(base[..., None] * x, axis=1) / jnp.maximum(jnp.sum(base, axis=1), 1.0)[:, None]
+        return jnp.sum((x - mean_b[:, None]) ** 2, axis=-1)
+
+    return jnp.sum(win * (dev2(e) + dev2(th)), axis=1) / jnp.maximum(jnp.sum(win, axis=1), 1.0)
 
 
 def _mesh():

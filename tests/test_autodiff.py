@@ -2,7 +2,7 @@
 
 On CI (cheap, MJX steps of the standing robot, contacts on): the solve as a scan of opt.iterations steps
 computes what its while_loop computes, and jax.grad through 20 steps agrees, for the knee's response, with
-central differences. The same through the closed loop's short-horizon loss is an experiment
+central differences. The same through the closed loop's push-response loss (sim.event_loss) is an experiment
 (``experiments/closed_loop_gradients.py``: its reverse-mode compile takes minutes on a 2-core CPU)."""
 
 import jax

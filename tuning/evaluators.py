@@ -14,7 +14,7 @@ The runner calls an evaluator as ::
   faults) to every candidate of the call (common random numbers: candidates are compared on the
   same rollouts), and the same result when called again (the runner's resume relies on it).
 * ``differentiable=True``: ``params`` has no candidate axis (leaves are JAX tracers) and the
-  evaluator returns a scalar loss that ``jax.grad`` can differentiate (short horizon).
+  evaluator returns a scalar loss that ``jax.grad`` can differentiate (the push response: ``jaxwalk.sim.event_loss``).
 * ``progress`` (optional keyword): ``progress(done, total)`` rollouts of the P*R, after each device
   call (the runner's held-out progress; an evaluator without the keyword is called without it).
 

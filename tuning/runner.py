@@ -686,7 +686,7 @@ def _gradient_generation(job, space, opt, state, evaluator, key, g):
         bad = [n for n, gi in zip(space.names, grad) if not np.isfinite(gi)]
         raise GradientError(f"generation {g}: the differentiable loss is {loss!r} and its gradient is not finite "
                             f"for {bad or 'the loss itself'}: refusing to step (the optimizer state is unchanged; "
-                            "check the short-horizon objective, or use optimizer.kind = 'cmaes')")
+                            "check the push-response loss jaxwalk.sim.event_loss, or use optimizer.kind = 'cmaes')")
     extra = {"loss": loss, "grad_norm": float(np.linalg.norm(grad))}
     if o.fd_check_every and g % o.fd_check_every == 0:
         tc = np.clip(theta, o.fd_epsilon, 1.0 - o.fd_epsilon)
