@@ -564,6 +564,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-interim-heldout", action="store_true",
                    help="with --max-wall: a stop before the last generation keeps only the checkpoint (no held-out "
                    "comparison); the call that finishes the generations does it (runs split over GPU leases)")
+    p.add_argument("--no-replay", action="store_true",
+                   help="leave the logged re-run of the held-out picks as replay/replay_request.json (no second "
+                   "compilation here); `jaxwalk replay DIR` renders it later")
     p.add_argument("--distributed", action="store_true",
                    help="one process per host on jax.distributed, the rollouts sharded over every host's devices "
                    "(JAXWALK_COORDINATOR=host:port, JAXWALK_NUM_PROCESSES, JAXWALK_PROCESS_ID, or SLURM's srun; "

@@ -261,11 +261,17 @@ def test_cli_tune_analytic_and_clear_sim_refusal(tmp_path, capsys):
     from jaxwalk import cli
 
     quick = Path(__file__).resolve().parents[1] / "tuning" / "jobs" / "quickstart.toml"
+    # --no-replay: the logged re-run (a closed-loop compilation) is left for `jaxwalk replay DIR`
     assert cli.main(["tune", str(quick), "--out", str(tmp_path / "q"), "--evaluator", "analytic",
-                     "--progress", "plain"]) == 0
+                     "--progress", "plain", "--no-replay"]) == 0
     out = capsys.readouterr().out
     n = J.load(quick).optimizer.generations
     assert f"generation {n}/{n}" in out and "preset:zero" in out and "held-out comparison" in out
+    assert "re-simulating" not in out
+    rep = json.loads((tmp_path / "q" / "report.json").read_text())
+    assert rep["replay"]["method"].startswith("deferred: --no-replay") and set(rep["replay"]["picks"]) >= {"best", "worst"}
+    assert (tmp_path / "q" / "replay" / "replay_request.json").exists()
+    assert not (tmp_path / "q" / "replay" / "replay.rrd").exists()
     assert cli.main(["tune", str(quick), "--out", str(tmp_path / "q"), "--evaluator", "analytic", "--resume",
                      "--progress", "none"]) == 0
     assert "already finished" in capsys.readouterr().out
@@ -294,7 +300,7 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     out = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=str(root), JAX_PLATFORMS="cpu")
     cmd = [sys.executable, "-m", "jaxwalk.cli", "tune", str(jf), "--out", str(out), "--evaluator", "analytic",
-           "--progress", "none"]
+           "--progress", "none", "--no-replay"]  # the replay's compilation is not what this test is about
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     log = out / "log.jsonl"
     t0 = time.time()
@@ -309,7 +315,8 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     assert 3 <= n_done < 80
     assert subprocess.run(cmd + ["--resume"], env=env, capture_output=True).returncode == 0
     job = J.load(jf)
-    ref = RUN.run(job, tmp_path / "ref", evaluator=EV.analytic_evaluator(SearchSpace.from_job(job)), progress="none")
+    ref = RUN.run(job, tmp_path / "ref", evaluator=EV.analytic_evaluator(SearchSpace.from_job(job)), progress="none",
+                  replay=False)
     space = SearchSpace.from_job(job)
     template = OPT.make(job, space.d).init(space.initial_unit())
     meta, bu, bk, state = RUN.load_checkpoint(out / "checkpoint.npz", template)

@@ -495,7 +495,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
         stop_after: Optional[int] = None, progress: str = "auto", heldout: bool = True,
         max_wall: Optional[float] = None, clock: Callable[[], float] = time.perf_counter,
         redo_heldout: bool = False, interim_heldout: bool = True,
-        compile_clock: Optional[Callable[[], float]] = None) -> RunResult:
+        compile_clock: Optional[Callable[[], float]] = None, replay: bool = True) -> RunResult:
     """Run (or resume) a tuning job; see the module docstring.
 
     ``evaluator``: the evaluation function (contract in :mod:`tuning.evaluators`); default
@@ -516,7 +516,9 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
     to generations; the call that completes the generations does the held-out comparison.
     ``resume`` of a finished run (every generation done, a report not cut short by the budget)
     prints "already finished" and returns that report without evaluating anything, unless
-    ``redo_heldout``: then the held-out comparison, export and replay are done again.
+    ``redo_heldout``: then the held-out comparison, export and replay are done again. ``replay=False``
+    (``jaxwalk tune --no-replay``): the logged re-run of the held-out picks is left as ``replay_request.json``
+    (``jaxwalk replay DIR`` renders it later), which saves its closed-loop compilation.
     """
     import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
 
@@ -652,7 +654,7 @@ def run(job: Job, out_dir, *, evaluator: Optional[Callable] = None, resume: bool
         print(f"checkpoint after generation {done}/{total}; the held-out comparison waits for the last "
               "generation (--resume continues)", flush=True)
         return res
-    report = _finish(job, space, opt, state, evaluator, res, out, budget=budget_stop, progress=progress)
+    report = _finish(job, space, opt, state, evaluator, res, out, budget=budget_stop, progress=progress, replay=replay)
     return res._replace(report=report)
 
 
@@ -805,7 +807,7 @@ def _reference_row(job: Job, names: list) -> Optional[int]:
 
 
 def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget: Optional[dict] = None,
-            progress: str = "auto") -> dict:
+            progress: str = "auto", replay: bool = True) -> dict:
     """Held-out comparison (with intervals and the verdict), report.json, printed table, export of
     the held-out winner among the searched candidates, and the replay hook."""
     import jax  # JAX boundary: importing tuning loads no JAX (tuning/__init__.py)
@@ -913,7 +915,8 @@ def _finish(job, space, opt, state, evaluator, res: RunResult, out: Path, budget
     if writer:
         # several processes: the logged re-run would be process 0's alone while the others wait at exit
         replay_info = replay_rollouts(job, tuned, scen_h, key_h, picks, out / "replay", say=say,
-                                      defer="a multi-process run (jax.distributed)" if multi else None)
+                                      defer="a multi-process run (jax.distributed)" if multi
+                                      else None if replay else "--no-replay")
     else:
         replay_info = {"method": "written by process 0 (the only process that writes)"}
     report["replay"] = {"picks": picks, **replay_info}
@@ -1040,7 +1043,7 @@ def main_tune(args) -> int:
         evaluator = EV.make(args.evaluator, job, space)
         run(job, args.out, evaluator=evaluator, resume=args.resume, progress=args.progress, max_wall=max_wall,
             redo_heldout=getattr(args, "redo_heldout", False),
-            interim_heldout=not getattr(args, "no_interim_heldout", False))
+            interim_heldout=not getattr(args, "no_interim_heldout", False), replay=not getattr(args, "no_replay", False))
     except (JobError, ResumeError, NotImplementedError, GradientError, GradientCheckError) as e:
         print(f"jaxwalk tune: {e}", file=sys.stderr)
         return 2
