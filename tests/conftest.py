@@ -10,16 +10,16 @@ os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
 
 # The slowest test files first (seconds of test time each, summed from `--durations=0` of a clean-clone
-# `.ci/run` on a 2-core VM, session 9): with `--dist loadfile --no-loadscope-reorder` ([tool.pytest]
+# `.ci/run` on a 2-core VM, sessions 9 and 11): with `--dist loadfile --no-loadscope-reorder` ([tool.pytest]
 # addopts) the two xdist workers take whole files in this order as they become free, longest first, so
 # neither is left with a long file at the end while the other idles. Files not named keep their order.
-SLOW_FIRST = ("test_distributed.py",  # ~570 s: three processes compiling side by side
-              "test_tuning_runner.py",  # ~480 s
-              "test_sim.py",  # ~460 s
-              "test_calibrate.py",  # ~200 s cold
-              "test_warp.py",  # ~190 s
-              "test_autodiff.py",  # ~200 s cold: a reverse-mode compile of 20 MJX steps
-              "test_sharding.py",  # ~170 s: a subprocess on 4 forced devices (out of test_sim.py)
+SLOW_FIRST = ("test_distributed.py",  # ~550 s: three processes compiling side by side
+              "test_sim.py",  # ~470 s
+              "test_autodiff.py",  # ~240-400 s cold: a reverse-mode compile of 20 MJX steps
+              "test_tuning_runner.py",  # ~450 s (its CLI and kill -9 tests run --no-replay)
+              "test_warp.py",  # ~290 s
+              "test_calibrate.py",  # ~230 s cold
+              "test_sharding.py",  # ~200 s: a subprocess on 4 forced devices (out of test_sim.py)
               "test_randomize.py", "test_replay.py", "test_reality.py", "test_servo.py", "test_plant_c.py",
               "test_balance_parity.py", "test_model.py", "test_gait_generator.py")
 
