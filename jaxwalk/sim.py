@@ -696,7 +696,7 @@ def evaluate(params_batch, scenarios, key, *, controller: str, robot: str = "joh
 
 
 EVENT_PRE_S = 0.2  # s before an event whose mean deviation is the loss's baseline (assumption: longer than a tick, shorter than a push gap)
-EVENT_RECOVERY_S = 1.0  # s after the last push's end that the loss still counts (assumption: the recovery of a stand push, Fig. 6.16)
+EVENT_RECOVERY_S = 1.0  # s after the last push's end that the loss still counts (assumption: about a stand push's recovery in jaxwalk's rollouts; not from the thesis)
 
 
 def event_windows(pushes, plan_ticks: int, pre_s: float = EVENT_PRE_S, recovery_s: float = EVENT_RECOVERY_S):

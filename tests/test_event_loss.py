@@ -17,7 +17,7 @@ def _pushes(*records):
 
 
 def test_windows_cover_every_push_and_its_recovery():
-    stand_push = SC.get("stand_push").pushes  # 40 N at 2 s and 5 s, 0.2 s each (thesis 6.4.3)
+    stand_push = SC.get("stand_push").pushes  # the scenario's two pushes: 40 N at 2 s and 5 s, 0.2 s each
     quiet = SC.push_record((), RZ.MAX_PUSHES)
     P = _pushes(SC.push_record(stand_push, RZ.MAX_PUSHES), quiet)
     plan_ticks = 1001
