@@ -695,11 +695,27 @@ def assemble(J: np.ndarray, p: int, k: int) -> np.ndarray:
     return out
 
 
+class JacobianNotFinite(ValueError):
+    """The replay's Jacobian (or residual) has non-finite entries: :func:`fit` falls back to CMA-ES."""
+
+
+def _check_finite(J, r, fitter: Fitter):
+    if np.all(np.isfinite(J)) and np.all(np.isfinite(r)):
+        return
+    p, lay = fitter.lay.n, fitter.lay
+    bad = [n for n, sl in zip(lay.names, lay.slices) if not np.all(np.isfinite(J[:, sl]))]
+    if J.shape[1] > p and not np.all(np.isfinite(J[:, p:])):
+        bad.append("window nuisance")
+    raise JacobianNotFinite(f"d residual / d {', '.join(bad) or 'nothing'} not finite"
+                            + ("" if np.all(np.isfinite(r)) else "; the residual itself not finite"))
+
+
 def levenberg_marquardt(fitter: Fitter, theta0, nus0, start, windows, latency, iters: int = 12, lam: float = 1e-2,
                         tol: float = 1e-4, bound: float = 6.0, history=None):
     """LM on the normalised residual over ``(theta, nu_1 .. nu_W)``, with a unit Gaussian prior on the
     nuisance (``nu`` is in units of :data:`NUISANCE_SCALE`, the assumed size of the initial-state errors:
-    cost ``+ |nu|^2 / 2``); returns ``(theta, nus, cost, full J, r, iterations)``. ``bound``: |x| limit."""
+    cost ``+ |nu|^2 / 2``); returns ``(theta, nus, cost, full J, r, iterations)``. ``bound``: |x| limit.
+    :class:`JacobianNotFinite` where the Jacobian or the residual at an iterate is not finite."""
     p, k, W = fitter.lay.n, fitter.k, fitter.n_windows
     x = np.concatenate([np.asarray(theta0, float), np.asarray(nus0, float).reshape(-1)])
     split = lambda x: (x[:p], x[p:].reshape(W, k))  # noqa: E731
@@ -707,6 +723,7 @@ def levenberg_marquardt(fitter: Fitter, theta0, nus0, start, windows, latency, i
     total = lambda r, x: _cost(r) + 0.5 * float(np.sum(prior * x * x))  # noqa: E731
     r, Jw = fitter.jacobian(*split(x), start, windows, latency)
     J, r = assemble(Jw, p, k), r.reshape(-1)
+    _check_finite(J, r, fitter)
     cost = total(r, x)
     it = 0
     for it in range(1, iters + 1):
@@ -730,6 +747,7 @@ def levenberg_marquardt(fitter: Fitter, theta0, nus0, start, windows, latency, i
         lam = max(lam / 3.0, 1e-7)
         r, Jw = fitter.jacobian(*split(x), start, windows, latency)
         J, r = assemble(Jw, p, k), r.reshape(-1)
+        _check_finite(J, r, fitter)
         if rel < tol:
             break
     th, nus = split(x)
@@ -778,9 +796,12 @@ def _rms_si(res: dict) -> dict:
 
 def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optional[dict] = None,
         fitter: Optional[Fitter] = None, iters: int = 12, method: str = "lm", channels=CHANNELS,
-        progress=None) -> Fit:
+        progress=None, cmaes_generations: int = 30) -> Fit:
     """Fit ``fit_names`` to the stacked ``windows`` from ``start`` (default: the base values): LM over the
-    constants and the windows' initial-state nuisance, the latency on its grid (module docstring)."""
+    constants and the windows' initial-state nuisance, the latency on its grid (module docstring).
+    Where the forward-mode Jacobian is not finite (:class:`JacobianNotFinite`), the constants are fitted by
+    CMA-ES alone (``cmaes_generations``, the nuisance at 0), ``Fit.method`` says why, and no constant gets an
+    uncertainty (none is reported identified)."""
     t0 = time.perf_counter()
     fit_names = tuple(n for n in CONSTANTS if n in fit_names)
     start = {k: np.asarray(v, float) for k, v in (start or base_values()).items()}
@@ -795,10 +816,19 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
     theta, nus = np.zeros(lay.n), np.zeros((nw, k))
     history, lat_costs = [], {}
 
+    not_finite = []
+
     def lm(theta, nus, lat):
         say(f"  Levenberg-Marquardt: {lay.n} constants + {k} x {nw} window nuisance, {nw} windows x {nt} ticks, "
             f"latency {lat}")
-        return levenberg_marquardt(fitter, theta, nus, start, windows, lat, iters=iters, history=history)
+        try:
+            return levenberg_marquardt(fitter, theta, nus, start, windows, lat, iters=iters, history=history)
+        except JacobianNotFinite as e:  # the derivative-free fallback (issue 21: where the gradient is not finite)
+            not_finite.append(str(e))
+            say(f"  the Jacobian is not finite ({e}): CMA-ES over the constants instead ({cmaes_generations} generations)")
+            th, c = cmaes_fit(fitter, theta, start, windows, lat, generations=cmaes_generations) if lay.n else (theta, 0.0)
+            nus0 = np.zeros((nw, k))
+            return th, nus0, c, None, fitter.residual(th, nus0, start, windows, lat).reshape(-1), 0
 
     r0 = fitter.residual(theta, nus, start, windows, lat)
     res0 = fitter.channels_of(r0)
@@ -820,13 +850,19 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
             theta, nus, cost, J, r, it2 = lm(theta, nus, lat)
             it += it2
             lat_costs[lat] = cost
+    if not_finite:
+        method_note += f"; CMA-ES fallback: {not_finite[0]}"
     values = {a: np.asarray(b, float) for a, b in jax.tree.map(np.asarray, to_values(theta, lay, start)).items()}
     values["latency"] = np.array([float(lat)])
     res1 = fitter.channels_of(r.reshape(nw, -1))
     # uncertainty: Gauss-Newton covariance scaled by the residual variance, marginal over the nuisance
     N, p = len(r), lay.n
     sigma, identified, why, svals = {}, {}, {}, []
-    if p:
+    if p and J is None:  # the CMA-ES fallback: no Jacobian, so no Gauss-Newton uncertainty
+        for n in lay.names:
+            sigma[n], identified[n] = np.full(CONSTANTS[n].size, np.nan), False
+            why[n] = "no finite Jacobian (CMA-ES fallback): no uncertainty"
+    elif p:
         s2 = float(r @ r) / max(N - J.shape[1], 1)
         A = J.T @ J + np.diag(np.r_[np.zeros(p), np.ones(J.shape[1] - p)])  # the nuisance's prior
         cov = s2 * np.linalg.pinv(A)[:p, :p]

@@ -125,6 +125,33 @@ def test_three_constants_are_recovered_from_a_short_log(fitter, windows, problem
     assert res.rms_after["q"] < res.rms_before["q"]
 
 
+def test_a_jacobian_that_is_not_finite_falls_back_to_cmaes(fitter, windows, problem, monkeypatch):
+    """Issue 21: CMA-ES is the fallback where the gradient is not finite. The knee factor's Jacobian column is
+    made NaN (as a replay through a singular contact could give): the fit says so, fits the constants by CMA-ES
+    from the start, lowers the cost, and reports no uncertainty (nothing identified) instead of a wrong one."""
+    from jaxwalk import calibrate as C
+
+    real = fitter.jacobian
+    col = fitter.lay.slices[list(fitter.lay.names).index("servo_knee")]
+
+    def broken(*a, **k):
+        r, J = real(*a, **k)
+        J = np.array(J)
+        J[..., col] = np.nan
+        return r, J
+
+    monkeypatch.setattr(fitter, "jacobian", broken)
+    with pytest.raises(C.JacobianNotFinite, match="servo_knee"):
+        C.levenberg_marquardt(fitter, np.zeros(fitter.lay.n), np.zeros((fitter.n_windows, fitter.k)),
+                              C.base_values(), windows, 1, iters=1)
+    res = C.fit(problem, windows, FIT, fitter=fitter, iters=2, cmaes_generations=4)
+    assert "CMA-ES fallback" in res.method and "servo_knee" in res.method
+    assert res.cost_after < res.cost_before  # the derivative-free search still improved on the start
+    assert all(np.all(np.isfinite(res.values[n])) for n in FIT)
+    for n in FIT:
+        assert not res.identified[n] and "no finite Jacobian" in res.why[n] and np.all(np.isnan(res.sigma[n]))
+
+
 def _model_doc(**constants):
     return {"format": model_file.FORMAT, "base": {"variant": "johnny5", "sole": "rubber", "servo": "dynamixel_mid"},
             "fit": list(constants), "constants": constants}
