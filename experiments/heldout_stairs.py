@@ -38,6 +38,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sole", default="rubber", choices=("rubber", "rigid"))
     ap.add_argument("--tuned", action="append", default=[], metavar="NAME=EXPORT_DIR",
                     help="a tuned gain set: jaxwalk.export directory (repeatable)")
+    ap.add_argument("--physics", default="auto", choices=("auto", "jax", "warp"),
+                    help="physics backend (default auto: Warp on a GPU with warp-lang, else JAX)")
     ap.add_argument("--seed", type=int, default=2207)
     ap.add_argument("--chunk", type=int, default=4096, help="rollouts per device call (default 4096)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "heldout_stairs.txt"))
@@ -64,6 +66,7 @@ def main(argv=None) -> int:
     from jaxwalk import params as JP
     from jaxwalk import sim
     from jaxwalk.metrics import FAIL_NONE, FAILURE_NAMES
+    from jaxwalk.types import resolve_physics
     from tuning.scenarios import ScenarioEntry, ScenarioSet
 
     cand = {"thesis GPG + thesis_start": JP.default_params("thesis_start")}
@@ -76,7 +79,8 @@ def main(argv=None) -> int:
     sset = ScenarioSet(entries)
     t0 = time.perf_counter()
     out = sim.evaluate(pb, sset, jax.random.PRNGKey(args.seed), controller="thesis", servo=args.servo, sole=args.sole,
-                       chunk=min(len(names) * sset.n_rollouts, args.chunk), gait_from_params=True)
+                       chunk=min(len(names) * sset.n_rollouts, args.chunk), gait_from_params=True,
+                       physics=resolve_physics(args.physics))
     out = jax.tree.map(np.asarray, out)
     wall = time.perf_counter() - t0
     sidx = sset.rollout_scenario()
@@ -97,7 +101,7 @@ def main(argv=None) -> int:
     dev = jax.devices()[0]
     head = (f"held-out stairs: {args.rollouts} worlds per scenario (thesis faults), thesis controller, servo "
             f"{args.servo}, sole {args.sole}, seed {args.seed}; {jax.device_count()} x {dev.device_kind} "
-            f"({dev.platform}), {wall:.0f} s wall")
+            f"({dev.platform}), physics {resolve_physics(args.physics)}, {wall:.0f} s wall")
     lines = [head, f"success (success with <= {PEAK_S} s at peak torque) [successes over {PEAK_S} s]  failures"]
     for r in rows:
         lines.append(f"== {r['name']}  gait options {r['gait']}")
