@@ -28,7 +28,8 @@ metric = "success_rate"
 
 
 def test_example_jobs_parse():
-    for name in ("quickstart", "robotis_default_gait", "thesis_stairs", "stairs_gait_options", "stairs_4096"):
+    for name in ("quickstart", "robotis_default_gait", "thesis_stairs", "stairs_gait_options", "stairs_4096",
+                 "stairs_targets"):
         job = J.load(JOBS / f"{name}.toml")
         assert job.name == name
         for s in job.search:
