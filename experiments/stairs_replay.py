@@ -9,7 +9,9 @@ Every world of ``stairs_up_10cm`` and ``stairs_up_15cm`` (thesis faults: sensor 
 error) runs the export (its gains and its GPG stair options, ``params.gait``); then the picks are re-simulated
 with the log on (:func:`jaxwalk.sim.record_rollouts`, the same worlds) and written to ``OUT/replay.rrd``:
 
-* ``best_15cm``: the 15 cm world that succeeded, else the one that survived longest (``fall_time``);
+* ``best_15cm``: of the 15 cm worlds that succeeded the one with the least time at peak torque (the most
+  margin: a pick at its stability edge may not repeat in a batch of another size), else the one that
+  survived longest (``fall_time``);
 * ``best_10cm``: the same on 10 cm;
 * ``failure_10cm``: the 10 cm world that failed earliest.
 
@@ -72,7 +74,7 @@ def main(argv=None) -> int:
     def best(j):
         r = np.flatnonzero(sidx == j)
         ok = r[o.success[r]]
-        return int(ok[0]) if ok.size else int(r[np.argmax(o.fall_time[r])])
+        return int(ok[np.argmin(o.time_at_torque_limit[ok])]) if ok.size else int(r[np.argmax(o.fall_time[r])])
 
     r10 = np.flatnonzero(sidx == 0)
     failed10 = r10[~o.success[r10]]
