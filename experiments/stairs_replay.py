@@ -15,8 +15,10 @@ with the log on (:func:`jaxwalk.sim.record_rollouts`, the same worlds) and writt
 * ``best_10cm``: the same on 10 cm;
 * ``failure_10cm``: the 10 cm world that failed earliest.
 
-``OUT/picks.json`` lists each pick's world, outcome and failure mode; a pick whose re-run disagrees with the
-batch (success or failure mode) is reported.
+``OUT/picks.json`` lists each pick's world, outcome and failure mode. The re-run is a batch of 3, not of the
+evaluation's size, and XLA's results depend on the batch: a world at its stability edge can flip. A pick whose
+re-run disagrees with the batch (success or failure mode) is replaced by the next in its ranking (``--tries``
+re-runs); ``rejected`` lists those, ``replay_mismatch`` what still disagrees.
 """
 
 from __future__ import annotations
@@ -37,10 +39,13 @@ def main(argv=None) -> int:
     ap.add_argument("--rollouts", type=int, default=32, help="worlds per scenario (default 32)")
     ap.add_argument("--seed", type=int, default=2207)
     ap.add_argument("--physics", default="jax", choices=("auto", "jax", "warp"))
+    ap.add_argument("--tries", type=int, default=4, help="re-runs to find picks that repeat (default 4)")
     ap.add_argument("--out", default=str(ROOT / "experiments/results/stairs_replay"))
     a = ap.parse_args(argv)
     if a.rollouts < 1:
         ap.error(f"--rollouts {a.rollouts}: must be >= 1")
+    if a.tries < 1:
+        ap.error(f"--tries {a.tries}: must be >= 1")
     if not (Path(a.export) / "jaxwalk_params.yaml").is_file():
         ap.error(f"{a.export!r}: not an export directory (no jaxwalk_params.yaml)")
     out_dir = Path(a.out)
@@ -71,25 +76,39 @@ def main(argv=None) -> int:
     t_eval = time.perf_counter() - t0
     sidx = sset.rollout_scenario()
 
-    def best(j):
+    def ranked(j):  # successes with the least time at peak torque first, then the longest-surviving failures
         r = np.flatnonzero(sidx == j)
-        ok = r[o.success[r]]
-        return int(ok[np.argmin(o.time_at_torque_limit[ok])]) if ok.size else int(r[np.argmax(o.fall_time[r])])
+        ok, bad = r[o.success[r]], r[~o.success[r]]
+        return [int(i) for i in ok[np.argsort(o.time_at_torque_limit[ok])]] + \
+            [int(i) for i in bad[np.argsort(-o.fall_time[bad])]]
 
     r10 = np.flatnonzero(sidx == 0)
     failed10 = r10[~o.success[r10]]
-    picks = {"best_15cm": best(1), "best_10cm": best(0)}
+    queue = {"best_15cm": ranked(1), "best_10cm": ranked(0)}
     if failed10.size:
-        picks["failure_10cm"] = int(failed10[np.argmin(o.fall_time[failed10])])
+        queue["failure_10cm"] = [int(i) for i in failed10[np.argsort(o.fall_time[failed10])]]
 
     def describe(r):
         return dict(rollout=r, scenario=SCEN[int(sidx[r])], world=int(r - np.flatnonzero(sidx == sidx[r])[0]),
                     success=bool(o.success[r]), failure=FAILURE_NAMES[int(o.failure[r])],
                     fall_time=float(o.fall_time[r]), time_at_torque_limit=float(o.time_at_torque_limit[r]))
 
+    # A re-run in a batch of another size is not bit for bit the batch's rollout (XLA vectorises over the batch),
+    # and a world at its stability edge can flip: a pick whose re-run disagrees (success or failure mode) is
+    # replaced by the next in its ranking, up to --tries re-runs; the rejected ones are listed.
     t1 = time.perf_counter()
-    path, re = sim.record_rollouts(params, sset, key, picks, out_dir, controller="thesis", return_outcome=True,
-                                   physics=physics)
+    rejected = []
+    for _ in range(a.tries):
+        picks = {lab: q[0] for lab, q in queue.items()}
+        path, re = sim.record_rollouts(params, sset, key, picks, out_dir, controller="thesis", return_outcome=True,
+                                       physics=physics)
+        bad = [lab for j, (lab, r) in enumerate(picks.items()) if int(re.failure[j]) != int(o.failure[r])]
+        rejected += [dict(label=lab, **describe(picks[lab]), replay=FAILURE_NAMES[int(re.failure[list(picks).index(lab)])])
+                     for lab in bad]
+        if not bad or any(len(queue[lab]) < 2 for lab in bad):
+            break
+        for lab in bad:
+            queue[lab] = queue[lab][1:]
     t_rec = time.perf_counter() - t1
     rows = {lab: describe(r) for lab, r in picks.items()}
     mismatch = {lab: {"batch": FAILURE_NAMES[int(o.failure[r])], "replay": FAILURE_NAMES[int(re.failure[j])]}
@@ -98,7 +117,7 @@ def main(argv=None) -> int:
     summary = {f"success {s}": float(o.success[sidx == j].mean()) for j, s in enumerate(SCEN)}
     rec = dict(export=str(a.export), physics=physics, device=f"{dev.device_kind} ({dev.platform})", seed=a.seed,
                rollouts=a.rollouts, eval_s=round(t_eval, 1), record_s=round(t_rec, 1), **summary, picks=rows,
-               replay_mismatch=mismatch, rrd=str(path))
+               replay_mismatch=mismatch, rejected=rejected, rrd=str(path))
     (out_dir / "picks.json").write_text(json.dumps(rec, indent=2) + "\n")
     print(json.dumps(rec, indent=2))
     return 0
