@@ -26,7 +26,11 @@ uncertainty of each constant is the Gauss-Newton covariance scaled by the residu
 
     \\Sigma_\\theta = \\hat s^2 (J^T J)^{-1},\\qquad \\hat s^2 = \\frac{r^T r}{N - p},
 
-mapped to physical units by the transform's derivative. A constant is **not identified** when its
+mapped to physical units by the transform's derivative, and multiplied by the residual's integrated
+autocorrelation time :math:`\\bar\\tau` (:func:`autocorrelation_time`): :math:`\\hat s^2` counts every tick as an
+independent sample, which holds for residuals at the noise floor (:math:`\\bar\\tau \\approx 1`) but not for a
+replay whose error persists over a window (a constant offset over T ticks has :math:`\\tau = T`: one sample per
+window and signal). A constant is **not identified** when its
 1-sigma exceeds its :attr:`Constant.tol` or when it dominates a singular vector of the
 column-normalised ``J`` whose singular value is below :data:`SV_RATIO` of the largest (a confounded
 combination). The integer command latency has no derivative: it is chosen on a grid (0 ..
@@ -578,6 +582,37 @@ def split_channels(r, n_windows: int, n_used: int, channels) -> dict:
     return out
 
 
+def autocorrelation_time(channels: dict) -> float:
+    r"""The residual's integrated autocorrelation time [ticks], weighted over channels by their squared residual.
+
+    Per channel (``{name: (W, T, width)}``, :func:`split_channels`), pooled over windows and components, with
+    the raw (not de-meaned) residual so that a persistent offset counts as correlated:
+
+    .. math::
+
+        \rho_k = \frac{\sum_{w,j} \sum_{t < T-k} r_{w,t,j}\, r_{w,t+k,j}}{\sum_{w,j} \sum_t r_{w,t,j}^2},\qquad
+        \tau_c = 1 + 2 \sum_{k=1}^{K} \rho_k,
+
+    K the last lag before the first :math:`\rho_k \le 0` (white noise: :math:`\tau \approx 1`; a constant:
+    :math:`\tau = T`). :math:`\bar\tau = \sum_c \tau_c \|r_c\|^2 / \sum_c \|r_c\|^2`, at least 1."""
+    num = den = 0.0
+    for r in channels.values():
+        r = np.asarray(r, np.float64)
+        r = np.where(np.isfinite(r), r, 0.0)
+        e = float(np.sum(r * r))
+        if e <= 0.0:
+            continue
+        T, tau = r.shape[1], 1.0
+        for k in range(1, T):
+            rho = float(np.sum(r[:, :-k] * r[:, k:])) / e
+            if rho <= 0.0:
+                break
+            tau += 2.0 * rho
+        num += min(tau, float(T)) * e
+        den += e
+    return max(num / den, 1.0) if den > 0 else 1.0
+
+
 # ------------------------------------------------------------------------------------ the fit
 @dataclasses.dataclass
 class Fit:
@@ -604,6 +639,7 @@ class Fit:
     method: str
     nuisance: list  # per window (z0 [m], roll0, pitch0 [rad])
     history: list = dataclasses.field(default_factory=list)
+    autocorr_ticks: float = 1.0  # the residual's integrated autocorrelation time: the covariance's factor
 
 
 class Fitter:
@@ -857,13 +893,14 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
     res1 = fitter.channels_of(r.reshape(nw, -1))
     # uncertainty: Gauss-Newton covariance scaled by the residual variance, marginal over the nuisance
     N, p = len(r), lay.n
-    sigma, identified, why, svals = {}, {}, {}, []
+    sigma, identified, why, svals, tau = {}, {}, {}, [], 1.0
     if p and J is None:  # the CMA-ES fallback: no Jacobian, so no Gauss-Newton uncertainty
         for n in lay.names:
             sigma[n], identified[n] = np.full(CONSTANTS[n].size, np.nan), False
             why[n] = "no finite Jacobian (CMA-ES fallback): no uncertainty"
     elif p:
-        s2 = float(r @ r) / max(N - J.shape[1], 1)
+        tau = autocorrelation_time(res1)  # correlated residuals: fewer independent samples than ticks
+        s2 = tau * float(r @ r) / max(N - J.shape[1], 1)
         A = J.T @ J + np.diag(np.r_[np.zeros(p), np.ones(J.shape[1] - p)])  # the nuisance's prior
         cov = s2 * np.linalg.pinv(A)[:p, :p]
         Jc = J[:, :p] - J[:, p:] @ np.linalg.lstsq(J[:, p:], J[:, :p], rcond=None)[0] if J.shape[1] > p else J[:, :p]
@@ -904,7 +941,7 @@ def fit(prob: Problem, windows: Window, fit_names: Sequence[str], start: Optiona
                rms_before=_rms(res0), rms_after=_rms(res1), rms_si_before=_rms_si(res0), rms_si_after=_rms_si(res1),
                singular_values=svals, latency_costs=lat_costs, iterations=it, cost_before=cost0, cost_after=cost,
                n_residuals=N, n_windows=nw, wall_s=time.perf_counter() - t0, method=method_note, nuisance=nuis,
-               history=history)
+               history=history, autocorr_ticks=float(tau))
 
 
 # ------------------------------------------------------------------------------------ synthetic logs
@@ -1004,6 +1041,7 @@ def model_doc(res: Fit, prob: Problem, logs_info: list, settings: dict) -> dict:
                          "si_before": res.rms_si_before, "si_after": res.rms_si_after,
                          "noise_scales": {k: (list(v) if isinstance(v, tuple) else v) for k, v in SIGMA.items()}},
         "singular_values": res.singular_values,
+        "autocorr_ticks": res.autocorr_ticks,
         "latency_costs": {int(k): float(v) for k, v in res.latency_costs.items()},
         "logs": logs_info,
         "settings": dict(settings, method=res.method, iterations=res.iterations, windows=res.n_windows,
@@ -1029,6 +1067,8 @@ def report_text(res: Fit, prob: Problem, logs_info: list) -> str:
                  f" [force {res.rms_si_before['ft_force_N']:.3g} -> {res.rms_si_after['ft_force_N']:.3g} N, torque "
                  f"{res.rms_si_before['ft_torque_Nm']:.3g} -> {res.rms_si_after['ft_torque_Nm']:.3g} N m]")
         lines.append(f"  {c:6} {res.rms_before[c]:8.3f} -> {res.rms_after[c]:8.3f}{extra}")
+    lines.append(f"1-sigma: Gauss-Newton covariance x the residual variance x its autocorrelation time "
+                 f"{res.autocorr_ticks:.3g} ticks (1 for white residuals)")
     if res.latency_costs:
         lines.append("latency grid (cost per tick delay): " + ", ".join(f"{k}: {v:.5g}" for k, v in res.latency_costs.items()))
     bad = [n for n in res.fit if not res.identified.get(n)]

@@ -29,6 +29,10 @@ WINDOW, SPAN = 0.2, (0.9, 1.35)  # s: two windows in the squat's descent (both f
 TOL = {"servo_knee": 0.10, "ft_scale": 0.02, "gyro_bias": 1e-3}
 CHECKED = {"servo_knee": [0], "ft_scale": [0], "gyro_bias": [0, 2]}  # components asserted (gyro: roll, yaw)
 RELATIVE = ("servo_knee", "ft_scale")
+# reported not identified (1-sigma above Constant.tol): the gyro bias (~2e-3 rad/s against 5e-4); the F/T scale
+# since the covariance counts the residual's autocorrelation (1-sigma ~1.5 % against its 1 %, for an error of 1.5 %).
+# The knee's 1-sigma (~1.2 %) still does not cover its error (~8 %): a bias of the replay's start, not noise (README)
+NOT_IDENTIFIED = ("gyro_bias", "ft_scale")
 
 
 @pytest.fixture(scope="module")
@@ -111,18 +115,44 @@ def test_three_constants_are_recovered_from_a_short_log(fitter, windows, problem
 
     truth = log.meta["origin"]["truth"]  # generate_log's meta, kept by the reader as the origin
     res = C.fit(problem, windows, FIT, fitter=fitter, iters=6)
+    print(f"autocorrelation time {res.autocorr_ticks:.3g} ticks; values {res.values}; 1-sigma {res.sigma}")
+    assert res.autocorr_ticks > 1.5  # the replay's error persists over the window: not white (README)
     for n in FIT:
         got, want = np.asarray(res.values[n], float)[CHECKED[n]], np.asarray(truth[n], float)[CHECKED[n]]
         scale = np.abs(want) if n in RELATIVE else 1.0
         assert np.all(np.abs(got - want) / scale < TOL[n]), (n, got, want)
         sig = np.asarray(res.sigma[n])[CHECKED[n]]
-        if n == "gyro_bias":  # the fit says it does not know it: its 1-sigma (~2e-3 rad/s) is above Constant.tol
+        assert np.all(np.isfinite(sig) & (sig > 0.0)), (n, sig)
+        if n in NOT_IDENTIFIED:  # the fit says it does not know them to their Constant.tol
             assert not res.identified[n] and "above the threshold" in res.why[n], res.why.get(n)
             continue
         assert res.identified[n], (n, res.why.get(n))
-        assert np.all((0.0 < sig) & (sig < TOL[n] * scale))  # a finite 1-sigma inside the tolerance
+        assert np.all(sig < TOL[n] * scale)  # a 1-sigma inside the tolerance
     assert res.cost_after < 0.5 * res.cost_before
     assert res.rms_after["q"] < res.rms_before["q"]
+
+
+def test_autocorrelation_time_of_analytic_residuals():
+    """The covariance's factor (calibrate.autocorrelation_time): white noise ~1, a constant offset over a window
+    T ticks (one independent sample per window), an AR(1) series (1 + phi) / (1 - phi); channels weighted by
+    their squared residual."""
+    from jaxwalk import calibrate as C
+
+    rng = np.random.default_rng(0)
+    W, T = 40, 200
+    white = rng.standard_normal((W, T, 3))
+    assert 1.0 <= C.autocorrelation_time({"q": white}) < 1.1
+    assert C.autocorrelation_time({"q": np.full((W, T, 1), 0.7)}) == pytest.approx(T)
+    phi = 0.8
+    ar = np.zeros((W, T + 500, 2))
+    for t in range(1, T + 500):
+        ar[:, t] = phi * ar[:, t - 1] + rng.standard_normal((W, 2))
+    tau = C.autocorrelation_time({"q": ar[:, 500:]})
+    assert tau == pytest.approx((1 + phi) / (1 - phi), rel=0.15), tau
+    # two channels: the one with 3x the residual norm^2 counts 3x
+    mix = C.autocorrelation_time({"a": white[:, :, :1] * np.sqrt(3.0), "b": np.ones((W, T, 1))})
+    e_a, e_b = float(np.sum(3.0 * white[:, :, :1] ** 2)), float(W * T)
+    assert mix == pytest.approx((C.autocorrelation_time({"a": white[:, :, :1]}) * e_a + T * e_b) / (e_a + e_b))
 
 
 def test_a_jacobian_that_is_not_finite_falls_back_to_cmaes(fitter, windows, problem, monkeypatch):

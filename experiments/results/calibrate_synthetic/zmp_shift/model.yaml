@@ -17,9 +17,9 @@ fit:
 constants:
   servo_hip:
     value:
-    - 0.8561712503433228
+    - 0.8518555760383606
     sigma:
-    - 0.005800803670463852
+    - 0.019501976959518535
     identified: true
     unit: '1'
     start:
@@ -30,9 +30,9 @@ constants:
       x0.5-1)'
   servo_knee:
     value:
-    - 0.7551711201667786
+    - 0.7597450613975525
     sigma:
-    - 0.005908408605710042
+    - 0.020259090479521763
     identified: true
     unit: '1'
     start:
@@ -42,9 +42,9 @@ constants:
     meaning: factor on the knee servos' loops (as servo_hip)
   servo_ankle:
     value:
-    - 1.1340343952178955
+    - 1.1305583715438843
     sigma:
-    - 0.00858488157976463
+    - 0.02978959883057705
     identified: true
     unit: '1'
     start:
@@ -66,9 +66,9 @@ constants:
     meaning: 'command latency, ticks of 8 ms (ROBOTIS framework: 1, jaxwalk.servo)'
   sole_k:
     value:
-    - 1.269621729850769
+    - 1.239574670791626
     sigma:
-    - 0.021739672186863672
+    - 0.07802992906909216
     identified: true
     unit: '1'
     start:
@@ -78,23 +78,24 @@ constants:
     meaning: 'factor on the rubber soles'' pitch/roll stiffness (build_mjcf.py 1e6 N/m per foot: assumption)'
   ft_scale:
     value:
-    - 1.0874905586242676
+    - 1.089261531829834
     sigma:
-    - 0.01076970486444683
-    identified: true
+    - 0.036600568086977134
+    identified: false
     unit: '1'
     start:
     - 1.0
     threshold_1sigma: 0.01
     threshold_kind: relative
     meaning: F/T scale of both feet, eq. (6.5) (1 = perfect calibration)
+    not_identified_because: 1-sigma [0.034] (relative) above the threshold 0.01
   ft_offset:
     value:
-    - 26.60831642150879
-    - -4.8718671798706055
+    - 28.667898178100586
+    - -3.95858097076416
     sigma:
-    - 3.0343343316372495
-    - 3.146617020202982
+    - 10.425821014691687
+    - 10.833948181773025
     identified: false
     unit: N
     start:
@@ -103,16 +104,16 @@ constants:
     threshold_1sigma: 2.0
     threshold_kind: absolute
     meaning: F/T Fz offsets right, left (eq. (6.3) air wrench error)
-    not_identified_because: 1-sigma [3.034 3.147] N above the threshold 2
+    not_identified_because: 1-sigma [10.426 10.834] N above the threshold 2
   gyro_bias:
     value:
-    - 0.004629943985491991
-    - -0.008528484031558037
-    - 0.00797573383897543
+    - 0.0061805956065654755
+    - -0.007251649629324675
+    - 0.006824943237006664
     sigma:
-    - 0.0017975895907070328
-    - 0.0018115262992991123
-    - 0.001761757808450453
+    - 0.0061892433289137405
+    - 0.006252490752633256
+    - 0.006071658504654337
     identified: false
     unit: rad/s
     start:
@@ -122,28 +123,29 @@ constants:
     threshold_1sigma: 0.001
     threshold_kind: absolute
     meaning: 'gyro bias, imu_link axes (MicroStrain: none by default, jaxwalk.sensors)'
-    not_identified_because: 1-sigma [0.002 0.002 0.002] rad/s above the threshold 0.001
+    not_identified_because: 1-sigma [0.006 0.006 0.006] rad/s above the threshold 0.001
   trunk_mass:
     value:
-    - -2.7433407306671143
+    - -3.088491439819336
     sigma:
-    - 0.394256902561928
-    identified: true
+    - 1.2982575564939025
+    identified: false
     unit: kg
     start:
     - 0.0
     threshold_1sigma: 0.5
     threshold_kind: absolute
     meaning: 'mass added to the pelvis/upper body (thesis 6.1: 48.5 kg weighed, URDF 42.5 kg)'
+    not_identified_because: 1-sigma [1.298] kg above the threshold 0.5
   com_offset:
     value:
-    - 0.006415955256670713
-    - 0.007392134517431259
-    - 0.028966490179300308
+    - 0.006733099929988384
+    - 0.00800043810158968
+    - 0.030790837481617928
     sigma:
-    - 0.0006702328987994151
-    - 0.0008560196967421546
-    - 0.0033788460952610838
+    - 0.0022628465755631243
+    - 0.0030173827701822187
+    - 0.01154906023056798
     identified: false
     unit: m
     start:
@@ -153,38 +155,40 @@ constants:
     threshold_1sigma: 0.003
     threshold_kind: absolute
     meaning: pelvis CoM shift, pelvis frame (randomize.ModelSpec range +-0.02 / 0.01 / 0.02 m)
-    not_identified_because: 1-sigma [0.001 0.001 0.003] m above the threshold 0.003
+    not_identified_because: 1-sigma [0.002 0.003 0.012] m above the threshold 0.003
 not_identified:
+- ft_scale
 - ft_offset
 - gyro_bias
+- trunk_mass
 - com_offset
 residual_rms:
   normalised_before:
-    q: 17.847988921751455
-    ft: 29.38296310467386
-    gyro: 46.9171803766567
-    accel: 32.852811927478406
-    tilt: 3.9781349358359854
+    q: 17.91618120839423
+    ft: 29.471651739386928
+    gyro: 47.12720109820623
+    accel: 33.075491300417085
+    tilt: 3.893577184633217
   normalised_after:
-    q: 8.770709045580544
-    ft: 14.514192294015347
-    gyro: 26.56552451194745
-    accel: 20.781463346353902
-    tilt: 2.092509146462451
+    q: 8.57930042500227
+    ft: 14.078363480793808
+    gyro: 27.091156529241932
+    accel: 19.339542725179864
+    tilt: 2.03574479947671
   si_before:
-    q: 0.0017847988921751454
-    ft_force_N: 58.972839734730385
-    ft_torque_Nm: 9.312851346283264
-    gyro: 0.0938343607533134
-    accel: 0.6570562385495682
-    tilt: 0.00795626987167197
+    q: 0.0017916181208394234
+    ft_force_N: 59.19969291492616
+    ft_torque_Nm: 9.352850975327286
+    gyro: 0.09425440219641246
+    accel: 0.6615098260083417
+    tilt: 0.007787154369266434
   si_after:
-    q: 0.0008770709045580543
-    ft_force_N: 28.322225235471745
-    ft_torque_Nm: 4.304651716519077
-    gyro: 0.0531310490238949
-    accel: 0.415629266927078
-    tilt: 0.004185018292924901
+    q: 0.0008579300425002269
+    ft_force_N: 27.637653895982556
+    ft_torque_Nm: 4.310944524640005
+    gyro: 0.05418231305848386
+    accel: 0.3867908545035974
+    tilt: 0.00407148959895342
   noise_scales:
     q: 0.0001
     ft_force:
@@ -199,28 +203,29 @@ residual_rms:
     accel: 0.02
     tilt: 0.002
 singular_values:
-- 1.7553655398501662
-- 1.3083877202441858
-- 1.1728244560489498
-- 1.1195238091258548
-- 1.0140830563541483
-- 1.0005310502753852
-- 0.9825085325729291
-- 0.9584548897805734
-- 0.9141855078573006
-- 0.8202030089275917
-- 0.6969292311291662
-- 0.6447876301798212
-- 0.4662211000235139
-- 0.19309411453857117
+- 1.710378450179647
+- 1.3221493634222934
+- 1.2044042416875393
+- 1.128809324940215
+- 1.0089414023709193
+- 1.0034496733725335
+- 0.9784694640285968
+- 0.9691587658081378
+- 0.8771953623099782
+- 0.8305403421320986
+- 0.7188522212906241
+- 0.6546988962242825
+- 0.4755147701937262
+- 0.2223036700015969
+autocorr_ticks: 12.403758616940141
 latency_costs:
-  0: 1361022.6148402803
-  1: 979410.9643725567
-  2: 1395672.9469423164
-  3: 2016759.3082848135
+  0: 1316109.4370471225
+  1: 939408.1930393288
+  2: 1339299.3235522571
+  3: 1960302.5927051462
 logs:
-- path: experiments/results/calibrate_synthetic/zmp_shift.bag
-  sha256: ad38726de1131e5955675a3b87c0acb59112fc1622a40b33a35c6534f9cd5a65
+- path: /tmp/inv/calsyn/zmp_shift.bag
+  sha256: f1800376b88b29c4cd3977e3d11efda53a1ae532d43abb9e74b7fb2525b54af2
   duration_s: 3.2880000000000003
   ticks: 412
 settings:
@@ -231,9 +236,9 @@ settings:
     - 3.3
   start: johnny5
   method: lm
-  iterations: 4
+  iterations: 5
   windows: 5
   residuals: 9120
-  cost_before: 3428001.241846364
-  cost_after: 979410.9643725567
-  wall_s: 109.5
+  cost_before: 3455627.447438402
+  cost_after: 939408.1930393288
+  wall_s: 79.0
