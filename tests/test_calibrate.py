@@ -29,7 +29,7 @@ WINDOW, SPAN = 0.2, (0.9, 1.35)  # s: two windows in the squat's descent (both f
 TOL = {"servo_knee": 0.10, "ft_scale": 0.02, "gyro_bias": 1e-3}
 CHECKED = {"servo_knee": [0], "ft_scale": [0], "gyro_bias": [0, 2]}  # components asserted (gyro: roll, yaw)
 RELATIVE = ("servo_knee", "ft_scale")
-# reported not identified (1-sigma above Constant.tol): the gyro bias (~4e-3 rad/s against 5e-4); the F/T scale
+# reported not identified (1-sigma above Constant.tol): the gyro bias (~4e-3 rad/s against its 1e-3); the F/T scale
 # since the covariance counts the residual's autocorrelation (1-sigma ~1.5 % against its 1 %, for an error of 1.5 %).
 # The knee's 1-sigma (~1.2 %) still does not cover its error (~8 %): a bias of the replay's start, not noise (README)
 NOT_IDENTIFIED = ("gyro_bias", "ft_scale")
