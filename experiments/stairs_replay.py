@@ -102,17 +102,17 @@ def main(argv=None) -> int:
         picks = {lab: q[0] for lab, q in queue.items()}
         path, re = sim.record_rollouts(params, sset, key, picks, out_dir, controller="thesis", return_outcome=True,
                                        physics=physics)
-        bad = [lab for j, (lab, r) in enumerate(picks.items()) if int(re.failure[j]) != int(o.failure[r])]
-        rejected += [dict(label=lab, **describe(picks[lab]), replay=FAILURE_NAMES[int(re.failure[list(picks).index(lab)])])
-                     for lab in bad]
+        # {label: the re-run's failure mode} where it differs from the batch's
+        bad = {lab: FAILURE_NAMES[int(re.failure[j])] for j, (lab, r) in enumerate(picks.items())
+               if int(re.failure[j]) != int(o.failure[r])}
+        rejected += [dict(label=lab, **describe(picks[lab]), replay=mode) for lab, mode in bad.items()]
         if not bad or any(len(queue[lab]) < 2 for lab in bad):
             break
         for lab in bad:
             queue[lab] = queue[lab][1:]
     t_rec = time.perf_counter() - t1
     rows = {lab: describe(r) for lab, r in picks.items()}
-    mismatch = {lab: {"batch": FAILURE_NAMES[int(o.failure[r])], "replay": FAILURE_NAMES[int(re.failure[j])]}
-                for j, (lab, r) in enumerate(picks.items()) if int(re.failure[j]) != int(o.failure[r])}
+    mismatch = {lab: {"batch": FAILURE_NAMES[int(o.failure[picks[lab]])], "replay": mode} for lab, mode in bad.items()}
     dev = jax.devices()[0]
     summary = {f"success {s}": float(o.success[sidx == j].mean()) for j, s in enumerate(SCEN)}
     rec = dict(export=str(a.export), physics=physics, device=f"{dev.device_kind} ({dev.platform})", seed=a.seed,

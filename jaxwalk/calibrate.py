@@ -24,10 +24,10 @@ uncertainty of each constant is the Gauss-Newton covariance scaled by the residu
 
 .. math::
 
-    \\Sigma_\\theta = \\hat s^2 (J^T J)^{-1},\\qquad \\hat s^2 = \\frac{r^T r}{N - p},
+    \\Sigma_\\theta = \\bar\\tau\\, \\hat s^2 (J^T J)^{-1},\\qquad \\hat s^2 = \\frac{r^T r}{N - p},
 
-mapped to physical units by the transform's derivative, and multiplied by the residual's integrated
-autocorrelation time :math:`\\bar\\tau` (:func:`autocorrelation_time`): :math:`\\hat s^2` counts every tick as an
+mapped to physical units by the transform's derivative; :math:`\\bar\\tau` is the residual's integrated
+autocorrelation time (:func:`autocorrelation_time`): :math:`\\hat s^2` counts every tick as an
 independent sample, which holds for residuals at the noise floor (:math:`\\bar\\tau \\approx 1`) but not for a
 replay whose error persists over a window (a constant offset over T ticks has :math:`\\tau = T`: one sample per
 window and signal). A constant is **not identified** when its
