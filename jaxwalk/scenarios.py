@@ -8,6 +8,7 @@ random pushes come on top from the randomisation spec (:mod:`jaxwalk.randomize`)
 
 from __future__ import annotations
 
+import functools
 from typing import Callable, NamedTuple
 
 import numpy as np
@@ -31,6 +32,32 @@ class ScenarioDef(NamedTuple):
 
 def _flat():
     return T.terrain_params("flat")
+
+
+# The automatically timed stairs (issue 22 item 1; thesis 7.3 "the step duration should be computed by the
+# GPG"): every swing stretched by jaxwalk.gait.stair_options.auto_step_times until the planned joint speeds
+# stay under 0.8 x the H54 no-load speed and the torques under the servo peak, for the GPG options the plan
+# is timed with. 10 cm also takes the swing height from the stair edge and a 1.5 cm vertical approach
+# (assumption, the thesis' Table E.3 has 3 cm: 3.15a then lifts the lead foot to rise + 6 cm and its hip
+# pitch past the URDF limit) and is timed with a 4 cm CoB drop and a -0.25 rad lead lean, the set of
+# experiments/stairs_feasibility.py that passes the open-loop check. A job walking them should start its
+# gait.* options there (the timing holds for those options; other values are the closed loop's to judge).
+AUTO_TIMING_OPTIONS = {"stairs_up_5cm_auto": {}, "stairs_up_10cm_auto": {"stair_cob_drop": 0.04, "stair_lead_lean": -0.25}}
+
+
+@functools.lru_cache(maxsize=None)
+def _auto_timed(name: str):
+    from jaxwalk.gait.generator import GaitConfig
+    from jaxwalk.gait.stair_options import auto_step_times  # MuJoCo (inverse dynamics) only when asked for
+
+    if name == "stairs_up_5cm_auto":
+        plan = gait.stairs(rise=0.05, tread=0.25, n_steps=3)
+    else:
+        plan = gait.stairs(rise=0.10, tread=0.25, n_steps=3, swing_height="edge", approach=0.015, validate=False)
+    a = auto_step_times(plan, GaitConfig(variant="thesis", **AUTO_TIMING_OPTIONS[name]))
+    if not a.converged:
+        raise RuntimeError(f"{name}: auto_step_times did not converge")
+    return gait.validate_plan(a.plan)
 
 
 def _stairs_down(rise, n, tread=0.25):
@@ -100,6 +127,8 @@ def _walk_push(force: float) -> ScenarioDef:
 OPEN_LOOP = {
     "stairs_up_10cm": ("step 2 (right support, t 2.7 s): "
         "the left foot is out of the leg's reach (hip-to-ankle 0.610 m > 0.600 m)"),
+    "stairs_up_10cm_auto": ("step 2 (right support, t 3.4 s): "  # with its options (AUTO_TIMING_OPTIONS): feasible
+        "the left foot is out of the leg's reach (hip-to-ankle 0.619 m > 0.600 m)"),
     "stairs_up_15cm": ("step 1 (left support, t 2.2 s): "
         "r_leg_hip_p at 1.54 rad leaves its URDF limit 1.2566 rad"),
     "stairs_down_10cm": ("step 1 (left support, t 2.3 s): "
@@ -138,6 +167,14 @@ SCENARIOS = {s.name: s for s in (
                 lambda: gait.stairs(rise=0.10, tread=0.25, n_steps=3),
                 lambda: T.terrain_params("stairs", rise=0.10, tread=0.25, n_steps=3, start_x=0.125, top_length=1.0),
                 feasibility=OPEN_LOOP["stairs_up_10cm"]),
+    ScenarioDef("stairs_up_5cm_auto", "stairs_up_5cm with automatic step times (thesis 7.3; 1.5-1.6 s swings)",
+                lambda: _auto_timed("stairs_up_5cm_auto"),
+                lambda: T.terrain_params("stairs", rise=0.05, tread=0.25, n_steps=3, start_x=0.125, top_length=1.0)),
+    ScenarioDef("stairs_up_10cm_auto", "stairs_up_10cm with automatic step times, swing height from the edge and a "
+                "1.5 cm approach (timed for a 4 cm CoB drop, -0.25 rad lead lean)",
+                lambda: _auto_timed("stairs_up_10cm_auto"),
+                lambda: T.terrain_params("stairs", rise=0.10, tread=0.25, n_steps=3, start_x=0.125, top_length=1.0),
+                feasibility=OPEN_LOOP["stairs_up_10cm_auto"]),
     ScenarioDef("stairs_up_15cm", "2 stairs up, 15 cm rise, 25 cm tread, CoB lowered to 0.58 m (thesis 7.4)",
                 lambda: gait.stairs(rise=0.15, tread=0.25, n_steps=2, cob_height=0.58),
                 lambda: T.terrain_params("stairs", rise=0.15, tread=0.25, n_steps=2, start_x=0.125, top_length=1.0),

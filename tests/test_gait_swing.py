@@ -126,3 +126,37 @@ def test_robotis_swing_and_jax_parity():
                        jnp.float32(0.1), jnp.asarray(bp, jnp.float32), jnp.asarray(v), CFG)
     for a, b in zip(pn, pj):
         assert np.allclose(np.asarray(b), a, atol=2e-3)
+
+
+def test_per_step_approach_distance():
+    """A plan's ``approach`` (dZ_appro per step) in (3.9), (3.10), (3.15a); NaN keeps the SwingConfig's."""
+    from jaxwalk import gait
+
+    z_end, dz = 0.10, 0.015
+    p = sw.plan_swing(0.1, 1.5, 0.0, z_end, 0.25, 0.12, *NOBP, CFG, dz_appro=dz)
+    assert bool(p.feasible)
+    assert p.z_max == pytest.approx(max(0.0 + 0.12, z_end + 2 * dz), abs=1e-12)  # (3.14), (3.15a)
+    t = np.linspace(p.t_start, p.t_end, 8001)
+    z, zd, _ = sw.swing_z(t, p, CFG)
+    za, zda, _ = sw.swing_z(np.asarray(p.t_appro), p, CFG)
+    assert za == pytest.approx(z_end + dz, abs=1e-9)  # (3.9): z_appro = z_end + dZ_appro
+    assert zda == pytest.approx(-2 * dz / CFG.dt_appro, abs=1e-9)  # (3.10): V_max = 2 dZ_appro / dT_appro
+    # phase 3 arrives there with the same state (continuity, eq. 3.11)
+    zb, zdb, _ = sw.swing_z(np.asarray(p.t_appro - 1e-7), p, CFG)
+    assert zb == pytest.approx(za, abs=1e-7) and zdb == pytest.approx(zda, abs=1e-5)
+    assert np.all(zd[t > p.t_me] <= 1e-12) and abs(z[-1] - z_end) < 1e-9
+    # the default plan (NaN) is the SwingConfig's value, bit for bit
+    ref = sw.plan_swing(0.1, 1.5, 0.0, z_end, 0.25, 0.12, *NOBP, CFG)
+    same = sw.plan_swing(0.1, 1.5, 0.0, z_end, 0.25, 0.12, *NOBP, CFG, dz_appro=CFG.dz_appro)
+    assert all(np.array_equal(a, b) for a, b in zip(ref[:-1], same[:-1]))
+    assert ref.z_max == pytest.approx(z_end + 2 * CFG.dz_appro)  # 16 cm on 10 cm stairs (the lead hip's limit)
+    # the builder: every swing carries it, standing steps NaN; the thesis default plan carries NaN only
+    st = gait.stairs(rise=0.10, swing_height="edge", approach=dz, validate=False)
+    swing = np.asarray(st.moving_foot) != 0
+    assert np.all(st.approach[swing] == dz) and np.all(np.isnan(st.approach[~swing]))
+    assert np.all(np.isnan(gait.stairs(rise=0.05).approach))
+    with pytest.raises(ValueError, match=r"approach=0\.0 m"):
+        gait.stairs(rise=0.10, approach=0.0)
+    bad = st._replace(approach=np.where(swing, -0.01, np.nan))
+    with pytest.raises(ValueError, match=r"step 1: approach_not_positive \(value -0\.01\)"):
+        gait.validate_plan(bad)

@@ -51,6 +51,7 @@ class FootstepPlan(NamedTuple):
     cob_rpy: object  # (S, 3) rad, CoB orientation target (Sec. 3.5.3)
     bypass: object  # (S, B, 2) bypass points (d, z): distance along the swing from its start [m], height [m]
     bypass_valid: object  # (S, B) bool
+    approach: object  # (S,) m, dZ_appro of each swing (3.9, Table E.3); NaN: the SwingConfig's dz_appro
 
     @property
     def n_steps(self) -> int:
@@ -70,6 +71,12 @@ class StepTiming(NamedTuple):
     t_end: object
     ssp_start: object
     ssp_end: object
+
+
+def plan_approach(plan: FootstepPlan, swing_cfg):
+    """dZ_appro of every step [m]: the plan's ``approach``, the SwingConfig's where it is NaN."""
+    xp = namespace(plan.approach)
+    return xp.where(xp.isnan(plan.approach), swing_cfg.dz_appro, plan.approach)
 
 
 def step_timing(plan: FootstepPlan) -> StepTiming:
@@ -172,6 +179,7 @@ def check_plan(plan: FootstepPlan, limits: PlanLimits = PlanLimits(), variant: s
         "beyond_leg_reach": reach > limits.leg_reach,
         "tilt_too_large": tilt > limits.max_abs_tilt,
         "bad_bypass_point": xp.any(bp_bad, axis=-1),
+        "approach_not_positive": ~xp.isnan(plan.approach) & ~(plan.approach > 0),
     }
     values = {
         "non_finite": finite, "start_not_standing": mf, "non_increasing_time": plan.t_end,
@@ -180,6 +188,7 @@ def check_plan(plan: FootstepPlan, limits: PlanLimits = PlanLimits(), variant: s
         "support_foot_moves": xp.where(swing, d_sup, d_all), "step_too_long": length, "rise_too_high": rise,
         "feet_yaw_too_large": dyaw, "feet_crossed": rel[..., 1], "beyond_leg_reach": reach,
         "tilt_too_large": tilt, "bad_bypass_point": xp.sum(xp.where(bp_bad, bp_d, 0.0), axis=-1),
+        "approach_not_positive": plan.approach,
     }
     return flags, values
 
@@ -201,6 +210,7 @@ _LIMIT_TEXT = {
     "beyond_leg_reach": lambda l: f"hip-to-ankle distance at the step end must be <= {l.leg_reach:.4f} m",
     "tilt_too_large": lambda l: f"|roll|, |pitch| of feet and CoB must be <= {l.max_abs_tilt:.4f} rad",
     "bad_bypass_point": lambda l: "bypass points only in swing steps, with 0 <= d <= swing length",
+    "approach_not_positive": lambda l: "approach (dZ_appro) must be > 0 m, or NaN for the SwingConfig's",
 }
 
 
@@ -247,7 +257,7 @@ def validate_plan(plan: FootstepPlan, limits: PlanLimits = PlanLimits(), variant
         if variant == "thesis":
             cfg = swing_cfg or sw.SwingConfig()
             p = sw.plan_swing(tim.ssp_start, tim.ssp_end, info["z0"], info["z1"], info["length"], plan.swing_height,
-                              plan.bypass, plan.bypass_valid, cfg)
+                              plan.bypass, plan.bypass_valid, cfg, plan_approach(plan, cfg))
             bad = np.flatnonzero(~np.asarray(p.feasible) & (plan.moving_foot != STANDING))
             if bad.size:
                 j = int(bad[0])
@@ -388,12 +398,13 @@ def _check_standing(name, duration, validate=True):
 class _Builder:
     """Accumulates steps from the initial stance (host)."""
 
-    def __init__(self, start_end_time, cob_height, dsp_ratio, swing_height, body_z_swap):
+    def __init__(self, start_end_time, cob_height, dsp_ratio, swing_height, body_z_swap, approach=None):
         if not start_end_time > 0:
             raise ValueError(f"start_end_time={start_end_time} s must be > 0")
         self.rf = _pose(0.0, -HALF_HIP)
         self.lf = _pose(0.0, HALF_HIP)
-        self.kw = dict(dsp=dsp_ratio, swing_height=swing_height, body_z_swap=body_z_swap)
+        self.kw = dict(dsp=dsp_ratio, swing_height=swing_height, body_z_swap=body_z_swap,
+                       approach=np.nan if approach is None else float(approach))
         self.cob_height = cob_height
         self.steps = []
         self.start_end_time = start_end_time
@@ -402,7 +413,7 @@ class _Builder:
     def standing(self, duration):
         self.steps.append(dict(moving=STANDING, rf=self.rf.copy(), lf=self.lf.copy(), T=float(duration),
                                dsp=self.kw["dsp"], swing_height=0.0, body_z_swap=0.0, cob_height=self.cob_height,
-                               cob_rpy=np.array([0.0, 0.0, self._yaw()]), bypass=[]))
+                               cob_rpy=np.array([0.0, 0.0, self._yaw()]), bypass=[], approach=np.nan))
 
     def _yaw(self):
         a, b = self.rf[5], self.lf[5]
@@ -422,7 +433,8 @@ class _Builder:
                                lf=self.lf.copy(), T=float(T), dsp=self.kw["dsp"],
                                swing_height=over.get("swing_height", self.kw["swing_height"]),
                                body_z_swap=self.kw["body_z_swap"], cob_height=self.cob_height,
-                               cob_rpy=np.array([0.0, 0.0, self._yaw()]), bypass=list(bypass)))
+                               cob_rpy=np.array([0.0, 0.0, self._yaw()]), bypass=list(bypass),
+                               approach=self.kw["approach"]))
 
     def build(self, n_bypass=None) -> FootstepPlan:
         self.standing(self.start_end_time)
@@ -444,7 +456,8 @@ class _Builder:
             swing_height=np.array([s["swing_height"] for s in st], float),
             body_z_swap=np.array([s["body_z_swap"] for s in st], float),
             cob_height=np.array([s["cob_height"] for s in st], float),
-            cob_rpy=np.stack([s["cob_rpy"] for s in st]), bypass=bp, bypass_valid=bv)
+            cob_rpy=np.stack([s["cob_rpy"] for s in st]), bypass=bp, bypass_valid=bv,
+            approach=np.array([s["approach"] for s in st], float))
         return plan
 
 
@@ -504,7 +517,8 @@ def stand(duration=3.2, cob_height=INITIAL_COB_HEIGHT, n_bypass=0) -> FootstepPl
     _arg("cob_height", cob_height, "m", lo=0.0, lo_open=True)
     n_bypass = _arg("n_bypass", n_bypass, lo=0, integer=True)
     b = _Builder(duration, cob_height, 0.2, 0.0, 0.0)
-    plan = FootstepPlan(*(np.asarray(a)[:1] if i < 9 else np.zeros((1, n_bypass) + ((2,) if i == 9 else ()), bool if i == 10 else float)
+    plan = FootstepPlan(*(np.asarray(a)[:1] if i not in (9, 10) else
+                          np.zeros((1, n_bypass) + ((2,) if i == 9 else ()), bool if i == 10 else float)
                           for i, a in enumerate(b.build(0))))
     return validate_plan(plan)
 
@@ -563,7 +577,7 @@ def level_profile(levels, tread):
 
 def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, start_end_time, cob_height, first_foot,
              margin_x, margin_z, n_bypass, validate, use_bypass=True, extra_step=0.0, extra_step_height=0.03,
-             extra_step_time=None):
+             extra_step_time=None, approach=None):
     """Both feet on every level ("step-to" gait): level k at x = k tread, z = levels[k].
 
     Bypass points (Sec. 3.4.2, Fig. 3.13): stepping up, the toe must be above the upper level before
@@ -581,6 +595,9 @@ def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, sta
     * ``swing_height="edge"``: each swing's dZ_min (3.13b) from the stair edge it passes, the higher
       level plus ``margin_z`` above the start (stepping up ``rise + margin_z``, down ``margin_z``),
       instead of one height for all.
+    * ``approach`` [m]: every swing's vertical approach distance dZ_appro (3.9; Table E.3: 0.03 m, the
+      default None keeps the SwingConfig's). Phase 3 starts no lower than ``z_end + 2 dZ_appro``
+      (3.15a): on 10 cm stairs 3 cm lifts the lead foot to 16 cm and its hip pitch past its limit.
     """
     _arg("tread", tread, "m", lo=FOOT_FRONT + FOOT_BACK, lo_open=True, why="the sole length")
     _arg("margin_x", margin_x, "m", lo=0.0)
@@ -604,7 +621,9 @@ def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, sta
     if extra_step_time is not None and not isinstance(extra_step_time, str):
         _arg("extra_step_time", extra_step_time, "s", lo=PlanLimits().min_step_time if validate else 0.0)
     e = float(extra_step)
-    b = _Builder(start_end_time, cob_height, dsp_ratio, 0.1 if edge_height else swing_height, body_z_swap)
+    if approach is not None:
+        _arg("approach", approach, "m", lo=0.0, lo_open=True)
+    b = _Builder(start_end_time, cob_height, dsp_ratio, 0.1 if edge_height else swing_height, body_z_swap, approach)
     first, other = _sides(first_foot)
 
     def shuffle(k):
@@ -638,13 +657,13 @@ def _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, sta
 def stairs(rise=0.05, tread=0.25, n_steps=3, up=True, step_time=1.0, dsp_ratio=0.2, swing_height=0.1,
            body_z_swap=0.01, start_end_time=START_END_TIME, cob_height=INITIAL_COB_HEIGHT, first_foot="right",
            margin_x=0.01, margin_z=0.02, n_bypass=2, bypass=True, validate=True, extra_step=0.0, extra_step_height=0.03,
-           extra_step_time=None) -> FootstepPlan:
+           extra_step_time=None, approach=None) -> FootstepPlan:
     """``n_steps`` stairs of ``rise`` [m] and ``tread`` [m], up or down, both feet on every stair.
 
     Stair k (1..n_steps) spans x in [(k - 1/2) tread, (k + 1/2) tread] at height +-k rise (the last
     continues as a landing), see :func:`level_profile`. 2 n_steps swing steps with bypass points at
     the stair edges; duration ``2 start_end_time + 2 n_steps step_time``. ``extra_step``,
-    ``swing_height="edge"``: see :func:`_step_to` (thesis 7.4 proposals; off by default). CoB lean
+    ``swing_height="edge"``, ``approach``: see :func:`_step_to` (thesis 7.4 proposals; off by default). CoB lean
     and lowering on stairs are generator options (``GaitConfig.stair_lean``, ``stair_cob_drop``).
     """
     _arg("rise", rise, "m", lo=0.0, why="use up=False to go down")
@@ -653,7 +672,7 @@ def stairs(rise=0.05, tread=0.25, n_steps=3, up=True, step_time=1.0, dsp_ratio=0
     levels = [sgn * k * rise for k in range(n_steps + 1)]
     return _step_to(levels, tread, step_time, dsp_ratio, swing_height, body_z_swap, start_end_time, cob_height,
                     first_foot, margin_x, margin_z, n_bypass, validate, bypass, extra_step, extra_step_height,
-                    extra_step_time)
+                    extra_step_time, approach)
 
 
 def plateau(height=0.05, n_on=2, tread=0.25, step_time=1.0, dsp_ratio=0.2, swing_height=0.1, body_z_swap=0.01,
@@ -713,7 +732,8 @@ def pad_plan(plan: FootstepPlan, n_steps=None, n_bypass=None, t_end=None, pad_ti
         rf=rep(p.rf), lf=rep(p.lf), dsp_ratio=rep(p.dsp_ratio), swing_height=rep(p.swing_height, np.zeros(1)),
         body_z_swap=rep(p.body_z_swap, np.zeros(1)), cob_height=rep(p.cob_height), cob_rpy=rep(p.cob_rpy),
         bypass=np.concatenate([bp, np.zeros((extra, n_bypass, 2))]),
-        bypass_valid=np.concatenate([bv, np.zeros((extra, n_bypass), bool)]))
+        bypass_valid=np.concatenate([bv, np.zeros((extra, n_bypass), bool)]),
+        approach=rep(p.approach, np.full(1, np.nan)))
 
 
 def stack_plans(plans, n_steps=None, n_bypass=None, t_end=None) -> FootstepPlan:

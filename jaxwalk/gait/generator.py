@@ -32,7 +32,8 @@ import dataclasses
 from typing import Optional, Tuple
 
 from jaxwalk.gait import swing as sw
-from jaxwalk.gait.footsteps import FootstepPlan, PlanLimits, check_plan, plan_ticks, step_timing, swing_inputs
+from jaxwalk.gait.footsteps import (FootstepPlan, PlanLimits, check_plan, plan_approach, plan_ticks, step_timing,
+                                    swing_inputs)
 from jaxwalk.gait.stair_options import apply_cob_drop, lean_profile
 from jaxwalk.gait.virtual_slope import body_height, body_swap, virtual_slope_height
 from jaxwalk.gait.zmp_preview import preview_gains, preview_scan
@@ -184,7 +185,8 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
         plan = apply_cob_drop(plan, drop, cfg.stair_min_rise)
     fdt = xp.result_type(float)
     plan = plan._replace(t_end=plan.t_end.astype(fdt), moving_foot=plan.moving_foot.astype(xp.int32),
-                         bypass_valid=plan.bypass_valid.astype(bool), rf=plan.rf.astype(fdt), lf=plan.lf.astype(fdt))
+                         bypass_valid=plan.bypass_valid.astype(bool), rf=plan.rf.astype(fdt), lf=plan.lf.astype(fdt),
+                         approach=plan.approach.astype(fdt))
     S = plan.t_end.shape[0]
     tim = step_timing(plan)
     info = swing_inputs(plan)
@@ -203,7 +205,7 @@ def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], 
     infeasible = xp.zeros((), bool)
     if cfg.swing == "improved":
         sp = sw.plan_swing(tim.ssp_start, tim.ssp_end, info["z0"], info["z1"], info["length"], swing_h,
-                           plan.bypass, plan.bypass_valid, cfg.swing_cfg)
+                           plan.bypass, plan.bypass_valid, cfg.swing_cfg, plan_approach(plan, cfg.swing_cfg))
         infeasible = infeasible | xp.any(~sp.feasible & swing_step)
         spt = sw.SwingParams(*(g(a) for a in sp))
         moving = sw.improved_swing_pose(t, spt, g(info["p0"]), g(info["p1"]), cfg.swing_cfg)

@@ -122,24 +122,33 @@ class SwingParams(NamedTuple):
     z_max: object  # m
     z_end: object  # m
     feasible: object  # bool
+    dz_appro: object = None  # m, dZ_appro of the step (FootstepPlan.approach); None: the SwingConfig's
 
 
-def phase3_coeffs(z_max, z_end, T, cfg: SwingConfig):
-    """Quintic of phase 3 (eq. 3.11): (z_max, 0, 0) -> (z_appro, V_max, A_appro) over T."""
+def phase3_coeffs(z_max, z_end, T, cfg: SwingConfig, dz_appro=None):
+    """Quintic of phase 3 (eq. 3.11): (z_max, 0, 0) -> (z_appro, V_max, A_appro) over T.
+
+    ``z_appro = z_end + dZ_appro`` (3.9), ``V_max = 2 dZ_appro / dT_appro`` (3.10),
+    ``A_appro = 2 dZ_appro / dT_appro^2`` (3.12); ``dz_appro`` (broadcast with ``z_max``) overrides
+    ``cfg.dz_appro`` per step.
+    """
     xp = namespace(z_max, z_end, T)
-    z_appro = z_end + cfg.dz_appro  # (3.9)
-    zero = xp.zeros_like(z_max + T)
-    return quintic_coeffs(z_max + zero, zero, zero, z_appro + zero, -cfg.v_max + zero, cfg.a_appro + zero, T)
+    dz = cfg.dz_appro if dz_appro is None else dz_appro
+    z_appro = z_end + dz  # (3.9)
+    zero = xp.zeros_like(z_max + T + dz)
+    # (3.10), (3.12); products with the constant factors keep float32 results of the default equal to cfg.v_max's
+    v_max, a_appro = dz * (2.0 / cfg.dt_appro), dz * (2.0 / cfg.dt_appro**2)
+    return quintic_coeffs(z_max + zero, zero, zero, z_appro + zero, -v_max + zero, a_appro + zero, T)
 
 
-def phase3_decreasing(z_max, z_end, T, cfg: SwingConfig):
+def phase3_decreasing(z_max, z_end, T, cfg: SwingConfig, dz_appro=None):
     """Appendix B criteria (i)-(vii): True where phase 3 is strictly decreasing on ]0, T].
 
     With ``a3 = a4 = a5`` handled by the zero start rates, ``zdot(t) = t^2 g(t)``,
     ``g = 5 a0 t^2 + 4 a1 t + 3 a2`` (coefficients of t^5, t^4, t^3, eq. B.14).
     """
     xp = namespace(z_max, z_end, T)
-    c = phase3_coeffs(z_max, z_end, T, cfg)
+    c = phase3_coeffs(z_max, z_end, T, cfg, dz_appro)
     a0, a1, a2 = c[..., 5], c[..., 4], c[..., 3]
     disc = 16 * a1**2 - 60 * a0 * a2  # (B.16)
     scale = xp.abs(a1) * T + xp.abs(a2) + 1e-300
@@ -161,17 +170,18 @@ def phase3_decreasing(z_max, z_end, T, cfg: SwingConfig):
     return case_i | case_ii | case_iii | case_iv | case_v | case_vi | case_vii
 
 
-def adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg: SwingConfig):
+def adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg: SwingConfig, dz_appro=None):
     """Appendix B: smallest ``t_max,end >= t_me_base`` (grid of ``cfg.n_mono``) with phase 3 decreasing.
 
-    Returns ``(t_me, ok)``.
+    Returns ``(t_me, ok)``. ``dz_appro``: per-step dZ_appro, shaped like ``z_max`` (None: ``cfg``'s).
     """
     xp = namespace(z_max, z_end, t_me_base, t_appro)
     k = xp.arange(cfg.n_mono) / cfg.n_mono
     span = (t_appro - t_me_base)[..., None]
     cand = t_me_base[..., None] + span * k
     T = xp.maximum(t_appro[..., None] - cand, 1e-6)
-    ok = phase3_decreasing(z_max[..., None], z_end[..., None], T, cfg) & (span > 0)
+    dz = None if dz_appro is None else xp.asarray(dz_appro)[..., None]
+    ok = phase3_decreasing(z_max[..., None], z_end[..., None], T, cfg, dz) & (span > 0)
     first = xp.argmax(ok, axis=-1)
     t_me = xp.take_along_axis(cand, first[..., None], axis=-1)[..., 0]
     return t_me, xp.any(ok, axis=-1)
@@ -183,10 +193,11 @@ def swing_z(t, p: SwingParams, cfg: SwingConfig):
     T1 = xp.maximum(p.t_ms - p.t_start, 1e-6)
     z1 = quintic_coeffs(p.z_start, 0.0 * T1, 0.0 * T1, p.z_max, 0.0 * T1, 0.0 * T1, T1)
     T3 = xp.maximum(p.t_appro - p.t_me, 1e-6)
-    z3 = phase3_coeffs(p.z_max, p.z_end, T3, cfg)
+    dz = cfg.dz_appro if p.dz_appro is None else p.dz_appro
+    z3 = phase3_coeffs(p.z_max, p.z_end, T3, cfg, dz)
     ph1 = quintic_eval(z1, xp.clip(t - p.t_start, 0.0, T1))
     ph3 = quintic_eval(z3, xp.clip(t - p.t_me, 0.0, T3))
-    k4 = cfg.dz_appro / cfg.dt_appro**2
+    k4 = dz * (1.0 / cfg.dt_appro**2)
     tl = xp.minimum(t - p.t_end, 0.0)
     ph4 = (k4 * tl**2 + p.z_end, 2 * k4 * tl, 2 * k4 + 0 * tl)  # (3.7)
     in1 = t < p.t_ms
@@ -222,15 +233,16 @@ def _inverse_min_jerk(u, iters: int = 40):
     return 0.5 * (lo + hi)
 
 
-def _z_at(t, t_start, t_ms, t_me, t_appro, t_end, z_start, z_max, z_end, cfg):
+def _z_at(t, t_start, t_ms, t_me, t_appro, t_end, z_start, z_max, z_end, cfg, dz_appro):
     xp = namespace(t, z_max)
     one = xp.ones_like(t + z_max + t_me + t_ms)
     p = SwingParams(t_start * one, t_start * one, t_ms * one, t_me * one, t_appro * one, t_end * one,
-                    z_start * one, z_max * one, z_end * one, one > 0)
+                    z_start * one, z_max * one, z_end * one, one > 0, dz_appro * one)
     return swing_z(t * one, p, cfg)[0]
 
 
-def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_valid, cfg: SwingConfig = SwingConfig()):
+def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_valid, cfg: SwingConfig = SwingConfig(),
+               dz_appro=None):
     """Improved swing-foot parameters of one or many steps (eq. 3.13-3.15, Appendix B, Algorithm 1).
 
     ``t_start``/``t_end``: ssp_start/ssp_end [s]; ``z_start``/``z_end``: sole heights [m];
@@ -239,18 +251,21 @@ def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_va
     and absolute height [m] that the foot frame must pass above; ``bypass_valid`` (..., B) masks
     padding slots. Returns :class:`SwingParams` with ``feasible`` False where (3.13a) fails, the SSP
     is shorter than dT_appro, no monotone phase 3 exists, or a bypass point cannot be passed.
+    ``dz_appro``: dZ_appro per step [m] (:attr:`FootstepPlan.approach`; None: ``cfg.dz_appro``), kept in
+    the returned params.
     """
     xp = namespace(t_start, t_end, z_start, z_end, length, dz_min, bypass)
     t_start, t_end, z_start, z_end = (xp.asarray(a) * 1.0 for a in (t_start, t_end, z_start, z_end))
     length, dz_min = xp.asarray(length) * 1.0, xp.asarray(dz_min) * 1.0
+    dza = xp.zeros_like(t_start + z_end) + (cfg.dz_appro if dz_appro is None else xp.asarray(dz_appro) * 1.0)
     t_appro = t_end - cfg.dt_appro  # (3.6)
     feasible = t_appro > t_start + 1e-6
-    z_max = xp.maximum(z_start + dz_min, z_end + 2 * cfg.dz_appro)  # (3.14), (3.15a)
+    z_max = xp.maximum(z_start + dz_min, z_end + 2 * dza)  # (3.14), (3.15a)
     z_lim = xp.minimum(z_start, z_end) + cfg.dz_max  # (3.13a)
     t_ms = 0.5 * (t_start + t_appro)  # (3.15b)
     t_me_base = t_ms
     t_xy = t_start
-    t_me, ok = adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg)
+    t_me, ok = adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg, dza)
     feasible = feasible & ok
     # limits of Algorithm 1 (fractions of the nominal timing)
     t_xy_lim = t_start + cfg.max_xy_delay * (t_appro - t_start)
@@ -270,7 +285,7 @@ def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_va
         # lines 3-5: raise z_max to the bypass height
         raise_now = valid & (z_max < zb)
         z_max = xp.where(raise_now, zb, z_max)
-        t_me_r, ok_r = adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg)
+        t_me_r, ok_r = adjust_t_max_end(z_max, z_end, t_me_base, t_appro, cfg, dza)
         t_me = xp.where(raise_now, t_me_r, t_me)
         feasible = feasible & (ok_r | ~raise_now)
         t_x = t_xy + tau * (t_appro - t_xy)
@@ -283,16 +298,18 @@ def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_va
         # phase-1 case (lines 7-19): delay x/y/rpy, rise earlier
         t_xy1 = t_xy[..., None] + xp.maximum(t_xy_lim - t_xy, 0.0)[..., None] * kk
         t_ms1 = t_ms[..., None] - xp.maximum(t_ms - t_ms_lim, 0.0)[..., None] * kk
-        t_me1, ok1 = adjust_t_max_end(zk, z_end[..., None], t_me_base[..., None] + 0 * kk, t_appro[..., None] + 0 * kk, cfg)
+        t_me1, ok1 = adjust_t_max_end(zk, z_end[..., None], t_me_base[..., None] + 0 * kk, t_appro[..., None] + 0 * kk, cfg,
+                                     dza[..., None] + 0 * kk)
         t_x1 = t_xy1 + tau[..., None] * (t_appro[..., None] - t_xy1)
         z1 = _z_at(t_x1, t_start[..., None], t_ms1, t_me1, t_appro[..., None], t_end[..., None],
-                   z_start[..., None], zk, z_end[..., None], cfg)
+                   z_start[..., None], zk, z_end[..., None], cfg, dza[..., None])
         pass1 = ok1 & (z1 >= zb[..., None] - 1e-9)
         # phase-3/4 case (lines 20-31): keep z_max longer
         t_meb3 = t_me_base[..., None] + xp.maximum(t_me_lim - t_me_base, 0.0)[..., None] * kk
-        t_me3, ok3 = adjust_t_max_end(zk, z_end[..., None], t_meb3, t_appro[..., None] + 0 * kk, cfg)
+        t_me3, ok3 = adjust_t_max_end(zk, z_end[..., None], t_meb3, t_appro[..., None] + 0 * kk, cfg,
+                                     dza[..., None] + 0 * kk)
         z3 = _z_at(t_x[..., None], t_start[..., None], t_ms[..., None], t_me3, t_appro[..., None], t_end[..., None],
-                   z_start[..., None], zk, z_end[..., None], cfg)
+                   z_start[..., None], zk, z_end[..., None], cfg, dza[..., None])
         pass3 = ok3 & (z3 >= zb[..., None] - 1e-9)
         passk = xp.where(in1[..., None], pass1, pass3)
         first = xp.argmax(passk, axis=-1)[..., None]
@@ -311,7 +328,7 @@ def plan_swing(t_start, t_end, z_start, z_end, length, dz_min, bypass, bypass_va
         t_me_base = xp.where(upd3, pick(t_meb3), t_me_base)
         feasible = feasible & (found | ~active)
     feasible = feasible & (z_max - xp.minimum(z_start, z_end) <= cfg.dz_max + 1e-9)  # (3.13a)
-    params = SwingParams(t_start, t_xy, t_ms, t_me, t_appro, t_end, z_start, z_max, z_end, feasible)
+    params = SwingParams(t_start, t_xy, t_ms, t_me, t_appro, t_end, z_start, z_max, z_end, feasible, dza)
     # final check: every bypass point passed above
     for b in range(B):
         zb, valid = bypass[..., b, 1], bypass_valid[..., b]
