@@ -13,7 +13,6 @@ from jaxwalk.gait.footsteps import (
     check_plan,
     level_profile,
     pad_plan,
-    plan_approach,
     plan_ticks,
     plateau,
     slope,

@@ -32,8 +32,15 @@ import dataclasses
 from typing import Optional, Tuple
 
 from jaxwalk.gait import swing as sw
-from jaxwalk.gait.footsteps import (FootstepPlan, PlanLimits, check_plan, plan_approach, plan_ticks, step_timing,
-                                    swing_inputs)
+from jaxwalk.gait.footsteps import (
+    FootstepPlan,
+    PlanLimits,
+    check_plan,
+    plan_approach,
+    plan_ticks,
+    step_timing,
+    swing_inputs,
+)
 from jaxwalk.gait.stair_options import apply_cob_drop, lean_profile
 from jaxwalk.gait.virtual_slope import body_height, body_swap, virtual_slope_height
 from jaxwalk.gait.zmp_preview import preview_gains, preview_scan
