@@ -26,23 +26,27 @@ def stand():
     kn = [model.actuator(n).id for n in ("r_leg_kn_p", "l_leg_kn_p")]
     iknee = int(robot.leg_qpos_adr(model)[3])  # r_leg_kn_p
 
-    def knee(x, mxx=mx):
+    def steps(d):
+        return jax.lax.fori_loop(0, N_STEPS, lambda _, dd: mjx.step(mx, dd), d)
+
+    def shifted(x):
+        return d0.replace(ctrl=d0.ctrl.at[jnp.array(kn)].add(x))
+
+    def knee(x):
         """Right knee angle after N_STEPS with both knee targets moved by x rad (the soles' contacts hold the
         robot meanwhile, so the step passes the constraint solve)."""
-        d = d0.replace(ctrl=d0.ctrl.at[jnp.array(kn)].add(x))
-        d = jax.lax.fori_loop(0, N_STEPS, lambda _, dd: mjx.step(mxx, dd), d)
-        return d.qpos[iknee]
+        return steps(shifted(x)).qpos[iknee]
 
-    return dict(mx=mx, d0=d0, knee=knee)
+    # the shipped physics, compiled once: the scan test's reference and the central differences
+    return dict(mx=mx, d0=d0, knee=knee, steps=steps, shipped=jax.jit(steps), shifted=shifted, iknee=iknee)
 
 
 def test_scan_solver_is_the_shipped_physics(stand):
     mx, d0 = stand["mx"], stand["d0"]
     assert int(mx.opt.iterations) == 3
-    run = lambda: jax.jit(lambda d: jax.lax.fori_loop(0, N_STEPS, lambda _, dd: mjx.step(mx, dd), d))(d0)  # noqa: E731
-    a = jax.device_get(run())
+    a = jax.device_get(stand["shipped"](d0))
     with reverse_mode_solver(int(mx.opt.iterations)):
-        b = jax.device_get(run())  # traced inside: the solve is the scan
+        b = jax.device_get(jax.jit(stand["steps"])(d0))  # a new jit, traced inside: the solve is the scan
     assert float(np.max(np.abs(np.asarray(a._impl.efc_force)))) > 10.0  # the contacts carry the robot
     np.testing.assert_allclose(b.qpos, a.qpos, rtol=0, atol=1e-6)
     np.testing.assert_allclose(b.qvel, a.qvel, rtol=0, atol=1e-4)
@@ -64,9 +68,9 @@ def test_reverse_mode_through_contacts_matches_central_differences(stand):
 
     x = jnp.float32(0.0)
     g_rev = float(jax.jit(jax.grad(knee_rev))(x))
-    kj = jax.jit(knee)
+    kj = lambda x: float(stand["shipped"](stand["shifted"](jnp.float32(x))).qpos[stand["iknee"]])  # noqa: E731
     e = 1e-3  # rad
-    g_fd = (float(kj(jnp.float32(e))) - float(kj(jnp.float32(-e)))) / (2 * e)
+    g_fd = (kj(e) - kj(-e)) / (2 * e)
     print(f"d(knee)/d(knee targets): reverse {g_rev:.6e}, central FD {g_fd:.6e}")
     assert 0.1 < g_rev < 1.0  # the knee moves toward its target, less than all the way in 40 ms
     assert abs(g_rev - g_fd) <= 0.05 * abs(g_fd)

@@ -42,13 +42,20 @@ def _rollout(params, key, true, sweep):
 RUN = jax.jit(jax.vmap(_rollout, in_axes=(0, 0, None, None)))
 
 
+BATCH = 8  # every call runs 8 rollouts (the last set repeated): one compilation for the whole file
+
+
 def run(params_list, keys=None, true=TRUE, sweep=0.0):
-    """Batched rollouts of several parameter sets (same shapes: one compilation)."""
-    batch = jax.tree.map(lambda *x: np.stack(x), *params_list)
+    """Batched rollouts of up to BATCH parameter sets; returns the first ``len(params_list)`` (rollouts of a
+    vmap are independent: the padding changes nothing in them)."""
+    n = len(params_list)
+    assert n <= BATCH
     if keys is None:
-        keys = jax.random.split(jax.random.PRNGKey(0), len(params_list))
+        keys = jax.random.split(jax.random.PRNGKey(0), n)
+    keys = jnp.concatenate([jnp.asarray(keys), jnp.repeat(jnp.asarray(keys)[-1:], BATCH - n, axis=0)])
+    batch = jax.tree.map(lambda *x: np.stack(x), *(list(params_list) + [params_list[-1]] * (BATCH - n)))
     out = RUN(batch, keys, jax.tree.map(jnp.asarray, true), jnp.float32(sweep))
-    return jax.tree.map(np.asarray, out)
+    return jax.tree.map(lambda x: np.asarray(x)[:n], out)
 
 
 def quiet(**kw):

@@ -161,27 +161,6 @@ def test_backlash_play_and_encoder():
     assert st.integ[0] == 0.0  # 0.4 pulse reads as 0: no error, no torque
 
 
-def test_command_latency_in_the_closed_loop():
-    """The ROBOTIS framework sync-writes last cycle's goal: two rollouts whose first commands differ
-    have the same physics after tick 0 and differ from tick 1 on (dynamixel servo only)."""
-    import jax
-
-    from jaxwalk import sim
-    from jaxwalk.params import default_params
-
-    p = default_params("robotis")
-    runs = []
-    for off in (-0.015, 0.02):
-        q = p._replace(balance=p.balance._replace(cob_x_offset_m=off))
-        out, log, _ = sim.simulate("stand", controller="open_loop", noise="none", batch=1, params=q, log=True,
-                                   n_ticks=3, startup=0.0, servo="dynamixel")
-        runs.append(jax.tree.map(np.asarray, log))
-    a, b = runs
-    assert np.abs(a.q_cmd[0, 0] - b.q_cmd[0, 0]).max() > 1e-3  # the commands differ at tick 0
-    np.testing.assert_array_equal(a.qpos[0, 0], b.qpos[0, 0])  # ... the bus still carried the keyframe goal
-    assert np.abs(a.qpos[0, 1] - b.qpos[0, 1]).max() > 1e-6
-
-
 def test_job_servo_key_selects_the_model_and_keeps_old_fingerprints():
     from tuning import job as J
     from tuning.evaluators import sim_evaluator

@@ -16,18 +16,15 @@ TICKS = 100  # 0.8 s: enough for the masking/batching checks
 
 @pytest.fixture(scope="module")
 def short():
-    """Robotis controller, thesis faults, 'short_walk' cut to TICKS, batch of 4 and batch of 1."""
+    """Robotis controller, thesis faults, 'short_walk' cut to TICKS, batch of 4 (one compiled program)."""
     model, mx = sim._model("johnny5")
     scen, _, _ = sim.make_scenarios("short_walk", "thesis", 4, seed=3, model=model)
     # startup 0: the gains on at t = 0 (updating_duration 0) keeps these masking checks at TICKS ticks
-    cfg = sim.SimConfig(controller="robotis", gait=sim.controller_gait("robotis"), n_ticks=TICKS, startup=0.0)
+    # the log on (the latency test reads it; the outcomes do not depend on it): one program for every test here
+    cfg = sim.SimConfig(controller="robotis", gait=sim.controller_gait("robotis"), n_ticks=TICKS, startup=0.0, log=True)
     fn = sim.batched_rollout(cfg, mx)
     keys = jax.random.split(jax.random.PRNGKey(0), 4)
     return dict(model=model, mx=mx, scen=scen, cfg=cfg, fn=fn, keys=keys)
-
-
-def _row(tree, i):
-    return jax.tree.map(lambda x: x[i:i + 1], tree)
 
 
 def test_open_loop_short_walk_makes_progress():
@@ -63,6 +60,22 @@ def test_open_loop_short_walk_makes_progress():
     assert np.isin(edge[0][tipping], (0, 1)).all() and np.mean(edge[0][tipping] == 1) > 0.5
     assert abs(float(out.time_tipping[0]) / sim.DT - tipping.sum()) <= 2
     assert float(out.min_zmp_margin[0]) == pytest.approx(float(margin[0].min()), abs=1e-4)
+
+
+def test_command_latency_in_the_closed_loop(short):
+    """The ROBOTIS framework sync-writes last cycle's goal: two rollouts of the same world whose first commands
+    differ (another CoB x offset) have the same physics after tick 0 and differ from tick 1 on (the Dynamixel
+    servo models; the default one here)."""
+    assert short["cfg"].servo != "spring"
+    pb = sim.broadcast_params(sim.default_params("robotis"), 4)
+    off = np.array(pb.balance.cob_x_offset_m)
+    off[1] = off[0] + 0.035
+    pb = pb._replace(balance=pb.balance._replace(cob_x_offset_m=jnp.asarray(off)))
+    same = jax.tree.map(lambda x: jnp.broadcast_to(x[:1], x.shape), short["scen"])  # world 0 in every row
+    _, log = jax.device_get(short["fn"](pb, same, short["keys"]))
+    assert np.abs(log.q_cmd[0, 0] - log.q_cmd[1, 0]).max() > 1e-3  # the commands differ at tick 0
+    np.testing.assert_array_equal(log.qpos[0, 0], log.qpos[1, 0])  # ... the bus still carried the keyframe goal
+    assert np.abs(log.qpos[0, 1] - log.qpos[1, 1]).max() > 1e-6
 
 
 def test_still_stand_tracks_the_cob_the_robot_commands():
@@ -103,29 +116,30 @@ def test_nan_rollout_is_masked_and_neighbours_equal_unbatched(short):
     assert float(out.fall_time[1]) == pytest.approx(sim.DT)
     for i in (0, 2, 3):
         assert bool(out.success[i]) and np.isfinite(out.cob_rms_error[i])
-    # each neighbour equals its own unbatched run (batch of 1), the gain set included; float32
-    # contact dynamics with 3 solver iterations amplify the other reduction order of the batched
-    # program to ~1 mm in 0.8 s (the bitwise check above is the strict one)
-    one = sim.batched_rollout(short["cfg"], short["mx"])
+    # each rollout runs its own gain set: the batch with rollout i's gains in every row gives rollout i
+    # bit for bit (the same program; a batch of 1 would be another compilation and XLA's other vectorisation,
+    # ~1e-3 apart: tests/test_sharding.py checks one-at-a-time runs bit for bit)
     for i in (0, 2):
-        single, _ = jax.device_get(one(_row(pb, i), _row(scen, i), short["keys"][i:i + 1]))
-        for f in ("cob_rms_error", "peak_torque", "distance", "max_tilt", "min_zmp_margin"):
-            np.testing.assert_allclose(np.asarray(getattr(out, f))[i], np.asarray(getattr(single, f))[0],
-                                       rtol=2e-2, atol=3e-3, err_msg=f)
+        own = jax.tree.map(lambda x: jnp.broadcast_to(x[i], x.shape), pb)
+        alone, _ = jax.device_get(short["fn"](own, short["scen"], short["keys"]))
+        for f in out._fields:
+            np.testing.assert_array_equal(np.asarray(getattr(alone, f))[i], np.asarray(getattr(clean, f))[i],
+                                          err_msg=f)
     # the two gain sets really differ in what they do
     assert abs(float(out.max_tilt[0]) - float(out.max_tilt[2])) > 0 or \
         abs(float(out.cob_rms_error[0]) - float(out.cob_rms_error[2])) > 0
 
 
 def test_tilted_start_triggers_fall_detection(short):
-    pb = sim.broadcast_params(sim.default_params("robotis"), 1)
-    scen = _row(short["scen"], 0)
-    scen = scen._replace(tilt0=jnp.asarray([[0.0, 0.6]], jnp.float32))  # 0.6 rad > fall_tilt 0.5
-    one = sim.batched_rollout(short["cfg"], short["mx"])
-    out, _ = jax.device_get(one(pb, scen, short["keys"][:1]))
+    pb = sim.broadcast_params(sim.default_params("robotis"), 4)
+    tilt = np.zeros((4, 2), np.float32)
+    tilt[0, 1] = 0.6  # rad > fall_tilt 0.5; the other rollouts start upright
+    scen = short["scen"]._replace(tilt0=jnp.asarray(tilt))
+    out, _ = jax.device_get(short["fn"](pb, scen, short["keys"]))
     assert int(out.failure[0]) == FAIL_FALL and not bool(out.success[0])
     assert float(out.fall_time[0]) == pytest.approx(sim.DT)
     assert float(out.duration[0]) == 0.0
+    assert np.all(np.asarray(out.failure[1:]) != FAIL_FALL)
 
 
 def test_bad_inputs_are_refused():

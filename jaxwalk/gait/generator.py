@@ -29,6 +29,7 @@ poses in S_global; :func:`to_robot_frame` gives S_robot (Sec. 6.2.1).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Optional, Tuple
 
 from jaxwalk.gait import swing as sw
@@ -161,9 +162,22 @@ def generate(plan: FootstepPlan, config: GaitConfig = GaitConfig(), n_ticks: Opt
     trajectory/bypass point cannot be realised. JAX: :func:`generate_xp` with ``jax.numpy`` and the
     ``lax.scan`` preview control :func:`~jaxwalk.gait.zmp_preview.preview_scan`.
     """
-    import jax.numpy as jnp  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
+    if n_ticks is None:
+        n_ticks = plan_ticks(plan, config.resolved().dt)
+    # one compiled program per (config, n_ticks, shapes): called eagerly it ran op by op, hundreds of small
+    # XLA compilations per plan; under an enclosing jit/vmap it is inlined as before
+    return _generate_jit()(plan, options, config, int(n_ticks))
 
-    return generate_xp(plan, config, n_ticks, xp=jnp, preview=preview_scan, options=options)
+
+@functools.lru_cache(maxsize=None)
+def _generate_jit():
+    import jax  # JAX boundary: importing jaxwalk.gait loads no JAX (the NumPy runtime plans with it)
+    import jax.numpy as jnp
+
+    def gen(plan, options, config, n_ticks):
+        return generate_xp(plan, config, n_ticks, xp=jnp, preview=preview_scan, options=options)
+
+    return jax.jit(gen, static_argnums=(2, 3))
 
 
 def generate_xp(plan: FootstepPlan, config: GaitConfig, n_ticks: Optional[int], *, xp, preview,
