@@ -20,7 +20,7 @@ SLOW_FIRST = ("test_distributed.py",  # ~550 s: three processes compiling side b
               "test_warp.py",  # ~290 s
               "test_calibrate.py",  # ~230 s cold
               "test_sharding.py",  # ~200 s: a subprocess on 4 forced devices (out of test_sim.py)
-              "test_randomize.py", "test_replay.py", "test_reality.py", "test_servo.py", "test_plant_c.py",
+              "test_randomize.py", "test_replay.py", "test_reality.py", "test_plant_c.py",
               "test_balance_parity.py", "test_model.py", "test_gait_generator.py")
 
 
