@@ -15,6 +15,7 @@ import numpy as np
 
 from jaxwalk import gait
 from jaxwalk import terrain as T
+from jaxwalk.gait.stair_options import auto_step_times
 
 
 class ScenarioDef(NamedTuple):
@@ -47,14 +48,11 @@ AUTO_TIMING_OPTIONS = {"stairs_up_5cm_auto": {}, "stairs_up_10cm_auto": {"stair_
 
 @functools.lru_cache(maxsize=None)
 def _auto_timed(name: str):
-    from jaxwalk.gait.generator import GaitConfig
-    from jaxwalk.gait.stair_options import auto_step_times  # MuJoCo (inverse dynamics) only when asked for
-
     if name == "stairs_up_5cm_auto":
         plan = gait.stairs(rise=0.05, tread=0.25, n_steps=3)
     else:
         plan = gait.stairs(rise=0.10, tread=0.25, n_steps=3, swing_height="edge", approach=0.015, validate=False)
-    a = auto_step_times(plan, GaitConfig(variant="thesis", **AUTO_TIMING_OPTIONS[name]))
+    a = auto_step_times(plan, gait.GaitConfig(variant="thesis", **AUTO_TIMING_OPTIONS[name]))  # MuJoCo inside
     if not a.converged:
         raise RuntimeError(f"{name}: auto_step_times did not converge")
     return gait.validate_plan(a.plan)
