@@ -94,7 +94,7 @@ def test_still_stand_tracks_the_cob_the_robot_commands():
     assert -0.015 - 0.008 < dx < -0.015 + 0.008
 
 
-def test_nan_rollout_is_masked_and_neighbours_equal_unbatched(short):
+def test_nan_rollout_is_masked_and_neighbours_keep_their_bits(short):
     params = sim.default_params("robotis")
     pb = sim.broadcast_params(params, 4)
     # rollout 2 gets other gains (vmap over gain sets); rollout 1 gets a NaN servo gain (diverges)
